@@ -1,0 +1,255 @@
+"""The plant: one sensor period at a time, in the order of a physics recipe.
+
+    update_wind -> motor commands (ESC, battery) -> sub-steps of
+    [rotor lag -> forces/torques -> integrate rigid body -> ground] ->
+    update_battery -> sample sensors -> time_advance
+
+Time is kept as an integer number of microseconds so that lockstep runs are
+bit-for-bit repeatable. Truth is returned next to every measurement.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from . import airframes
+from .battery import LipoPack
+from .environment import ground
+from .environment.atmosphere import GRAVITY_M_S2, density_kg_m3
+from .environment.wind import Wind
+from .frame import Mixer, get_frame
+from .integrators import get_integrator
+from .motor import (BenchFitMotor, PropellerData, SquareLawMotor, electrical_power_w, lag_factor,
+                    pwm_us_to_voltage)
+from .rigid_body import BodyInputs, RigidBody, euler_from_quat, quat_from_euler, rotate_body_to_ned, rotate_ned_to_body
+from .sensors.baro import Barometer
+from .sensors.gps import Gps, GpsFix, ned_to_geodetic
+from .sensors.imu import ImuAxis3
+from .sensors.mag import Magnetometer, earth_field_ned_gauss
+from .sensors.noise import NoiseSource
+
+DEFAULT_HOME = (-15.7939, -47.8828, 1172.0)   # lat deg, lon deg, alt m AMSL (DESIGN.md)
+
+# HIL_SENSOR.fields_updated bits (MAVLink HIL_SENSOR_UPDATED_FLAGS)
+ACCEL_BITS, GYRO_BITS, MAG_BITS = 0b111, 0b111 << 3, 0b111 << 6
+BARO_BITS = (1 << 9) | (1 << 11) | (1 << 12)   # abs pressure, pressure alt, temperature
+
+
+class PlantDiverged(RuntimeError):
+    pass
+
+
+@dataclass
+class InitialState:
+    pos_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    euler_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    vel_body_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rates_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass
+class Truth:
+    time_us: int
+    pos_ned_m: tuple[float, float, float]
+    vel_ned_m_s: tuple[float, float, float]
+    vel_body_m_s: tuple[float, float, float]
+    q_wxyz: tuple[float, float, float, float]
+    euler_rad: tuple[float, float, float]
+    rates_frd_rad_s: tuple[float, float, float]
+    specific_force_frd_m_s2: tuple[float, float, float]
+    thrust_n: tuple[float, ...]
+    pwm_us: tuple[float, ...]
+    battery_v: tuple[float, ...]
+    on_ground: bool
+
+
+@dataclass
+class SensorSample:
+    time_us: int
+    accel_frd_m_s2: tuple[float, float, float]
+    gyro_frd_rad_s: tuple[float, float, float]
+    mag_frd_gauss: tuple[float, float, float]
+    pressure_hpa: float
+    pressure_alt_m: float
+    temperature_c: float
+    fields_updated: int
+    gps: GpsFix | None
+    truth: Truth
+
+
+@dataclass
+class BatteryReading:
+    index: int
+    voltage_v: float
+    current_a: float
+    consumed_mah: float
+    remaining: float       # state of charge [0, 1]
+
+
+class Plant:
+    def __init__(self, airframe: dict | str = "savs", *, frame: str | None = None,
+                 home=DEFAULT_HOME, sensor_rate_hz: float = 400.0, substeps: int = 3,
+                 integrator: str = "rk4", seed: int = 0, sensor_noise: bool = True,
+                 motor_lag: bool = True, wind: Wind | None = None,
+                 initial: InitialState | None = None, mag_field_ned_gauss=None):
+        af = airframes.load(airframe) if isinstance(airframe, str) else airframe
+        self.airframe = af
+        if sensor_rate_hz <= 0 or substeps < 1:
+            raise ValueError("sensor rate must be positive and substeps >= 1")
+        self.period_us = round(1e6 / sensor_rate_hz)
+        self.substeps = int(substeps)
+        self.h_s = self.period_us * 1e-6 / self.substeps
+        self.integrate = get_integrator(integrator)
+        self.home = tuple(home)
+        self.g = GRAVITY_M_S2
+        body, mot, prop_af, bat, sens = (af["body"], af["motors"], af["propeller"], af["battery"],
+                                         af["sensors"])
+        self.body = RigidBody(body["mass_kg"], (body["inertia_xx_kg_m2"], body["inertia_yy_kg_m2"],
+                                                body["inertia_zz_kg_m2"]), body["drag_n_s_m"], self.g)
+        self.rows = get_frame(frame or mot["frame"])
+        self.mixer = Mixer(self.rows, body["arm_m"], body["k_mf_m"])
+        prop = PropellerData(prop_af["radius_m"], prop_af["ct"], prop_af["cp"],
+                             prop_af["rotor_inertia_kg_m2"], density_kg_m3(self.home[2]))
+        self.rotor_inertia = prop.rotor_inertia_kg_m2
+        if mot["model"] == "bench_fit":
+            self.motors = [BenchFitMotor(mot["c_kgf_per_v"][i], mot["v0_kgf"][i], mot["max_thrust_kgf"],
+                                         bat["fit_pack_voltage_v"], self.g, prop) for i in range(4)]
+        else:
+            self.motors = [SquareLawMotor(mot["kv_rpm_per_v"], mot["dead_zone_v"], mot["max_rpm"], prop)
+                           for _ in range(4)]
+        self.k_mf = body["k_mf_m"]
+        self.efficiency = mot["efficiency"]
+        self.lag = lag_factor(self.h_s, mot["time_constant_s"] if motor_lag else 0.0)
+        n_packs = 1 if bat["layout"] == "shared" else 4
+        self.packs = [LipoPack(int(bat["cells"]), bat["capacity_mah"], bat["internal_resistance_ohm"],
+                               bat["cutoff_cell_v"], bat["initial_soc"]) for _ in range(n_packs)]
+        self.avionics_a = bat["avionics_current_a"]
+        self.wind = wind or Wind()
+        self.noise = NoiseSource(seed)
+        on = 1.0 if sensor_noise else 0.0
+        self.gyro = ImuAxis3(on * sens["gyro_noise_rad_s"], on * sens["gyro_bias_walk_rad_s_sqrt_s"], self.noise)
+        self.accel = ImuAxis3(on * sens["accel_noise_m_s2"], on * sens["accel_bias_walk_m_s2_sqrt_s"], self.noise)
+        field_ned = mag_field_ned_gauss or earth_field_ned_gauss(self.home[0], self.home[1])
+        self.mag = Magnetometer(field_ned, on * sens["mag_noise_gauss"], self.noise)
+        self.baro = Barometer(on * sens["baro_noise_pa"], self.noise)
+        self.gps = Gps(sens["gps_rate_hz"], sens["gps_latency_s"], on * sens["gps_horizontal_noise_m"],
+                       on * sens["gps_vertical_noise_m"], on * sens["gps_velocity_noise_m_s"],
+                       self.home, self.noise)
+        self.mag_period_us = round(1e6 / sens["mag_rate_hz"])
+        self.baro_period_us = round(1e6 / sens["baro_rate_hz"])
+        self._next_mag_us = self._next_baro_us = 0
+        self._last_mag = (0.0, 0.0, 0.0)
+        self._last_baro = (0.0, 0.0, 0.0)
+
+        init = initial or InitialState()
+        self.x = [*init.pos_ned_m, *init.vel_body_m_s, *quat_from_euler(*init.euler_rad), *init.rates_rad_s]
+        self.time_us = 0
+        self.thrust_n = [0.0, 0.0, 0.0, 0.0]
+        self.pwm_us = [1000.0] * 4
+        self.on_ground = ground.constrain(self.x, lifting=False) if self.x[2] >= 0.0 else False
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self, pwm_us, armed: bool = True) -> None:
+        """Hold the pulse widths over one sensor period and integrate to the next sample time."""
+        t_s = self.time_us * 1e-6
+        self.wind.update(t_s, self.period_us * 1e-6, self.noise)
+        inp: BodyInputs = self.body.inputs
+        inp.wind_ned_m_s = self.wind.velocity_ned_m_s(t_s)
+        m = self.body.mass_kg
+        an, ae, ad = self.wind.disturbance_accel_ned_m_s2(t_s)
+        inp.disturbance_ned_n = (m * an, m * ae, m * ad)
+        self.pwm_us = [float(p) for p in pwm_us] if armed else [1000.0] * 4
+        packs = self.packs
+        thrust_cmd = []
+        for i, motor in enumerate(self.motors):
+            pack = packs[i % len(packs)]
+            thrust_cmd.append(0.0 if pack.empty else
+                              motor.thrust_n(pwm_us_to_voltage(self.pwm_us[i]), pack.voltage_v))
+
+        rows, d, kmf, lag, jr = self.rows, self.mixer.arm_m, self.k_mf, self.lag, self.rotor_inertia
+        thrust = self.thrust_n
+        motors = self.motors
+        x = self.x
+        f = self.body.derivative
+        h = self.h_s
+        mg = m * self.g
+        dist_d = inp.disturbance_ned_n[2]
+        for k in range(self.substeps):
+            fz = mx = my = mz = hz = 0.0
+            for i in range(4):
+                t_i = thrust[i] + (thrust_cmd[i] - thrust[i]) * lag
+                thrust[i] = t_i
+                row = rows[i]
+                fz -= t_i
+                mx -= row.y_per_arm * d * t_i
+                my += row.x_per_arm * d * t_i
+                mz += row.spin * kmf * t_i
+                # rotor spin about body z: CW (seen from above) is +z in FRD
+                hz -= row.spin * jr * motors[i].rotor_speed_rad_s(t_i)
+            inp.force_frd_n = (0.0, 0.0, fz)
+            inp.torque_frd_nm = (mx, my, mz)
+            inp.rotor_momentum_z_nms = hz
+            x = self.integrate(f, t_s + k * h, x, h)
+            # keep |q| = 1 (eq. 3.38's gamma term does this too, slowly)
+            qn = 1.0 / math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
+            x[6] *= qn; x[7] *= qn; x[8] *= qn; x[9] *= qn
+            if x[2] >= 0.0:
+                r33 = x[6] * x[6] - x[7] * x[7] - x[8] * x[8] + x[9] * x[9]
+                self.on_ground = ground.constrain(x, lifting=(fz * r33 + dist_d + mg) < 0.0)
+            else:
+                self.on_ground = False
+        if not ground.is_finite_state(x):
+            raise PlantDiverged(f"state became non-finite at t={self.time_us} us: {x}")
+        self.x = x
+        self._update_battery(self.period_us * 1e-6)
+        self.time_us += self.period_us
+
+    def _update_battery(self, dt_s: float) -> None:
+        power = [0.0] * len(self.packs)
+        for i, motor in enumerate(self.motors):
+            t = self.thrust_n[i]
+            power[i % len(self.packs)] += electrical_power_w(t, motor.rotor_speed_rad_s(t), self.k_mf,
+                                                             self.efficiency)
+        power[0] += self.avionics_a * self.packs[0].open_circuit_v
+        for pack, p in zip(self.packs, power):
+            pack.draw(p, dt_s)
+
+    # ------------------------------------------------------------------ outputs
+    def truth(self) -> Truth:
+        x = self.x
+        q = (x[6], x[7], x[8], x[9])
+        vb = (x[3], x[4], x[5])
+        if self.on_ground:
+            sf = rotate_ned_to_body(q, (0.0, 0.0, -self.g))
+        else:
+            sf = self.body.specific_force_frd(x)
+        return Truth(self.time_us, (x[0], x[1], x[2]), rotate_body_to_ned(q, vb), vb, q,
+                     euler_from_quat(*q), (x[10], x[11], x[12]), sf, tuple(self.thrust_n),
+                     tuple(self.pwm_us), tuple(p.voltage_v for p in self.packs), self.on_ground)
+
+    def sample(self) -> SensorSample:
+        """Measure the current state. Call exactly once per sensor period (it advances noise)."""
+        tr = self.truth()
+        dt_s = self.period_us * 1e-6
+        accel = self.accel.sample(tr.specific_force_frd_m_s2, dt_s)
+        gyro = self.gyro.sample(tr.rates_frd_rad_s, dt_s)
+        fields = ACCEL_BITS | GYRO_BITS
+        if self.time_us >= self._next_mag_us:
+            self._next_mag_us += self.mag_period_us
+            self._last_mag = self.mag.sample(tr.q_wxyz)
+            fields |= MAG_BITS
+        if self.time_us >= self._next_baro_us:
+            self._next_baro_us += self.baro_period_us
+            self._last_baro = self.baro.sample(self.home[2] - tr.pos_ned_m[2])
+            fields |= BARO_BITS
+        fix = self.gps.step(self.time_us * 1e-6, tr.pos_ned_m, tr.vel_ned_m_s)
+        p_hpa, p_alt, temp_c = self._last_baro
+        return SensorSample(self.time_us, accel, gyro, self._last_mag, p_hpa, p_alt, temp_c,
+                            fields, fix, tr)
+
+    def batteries(self) -> list[BatteryReading]:
+        return [BatteryReading(i, p.voltage_v, p.current_a, p.consumed_mah, p.soc)
+                for i, p in enumerate(self.packs)]
+
+    def geodetic(self) -> tuple[float, float, float]:
+        return ned_to_geodetic(self.x[0], self.x[1], self.x[2], self.home)

@@ -1,0 +1,1 @@
+"""Sensor models: truth in, measurement out (truth is kept by the plant)."""
