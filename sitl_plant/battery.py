@@ -2,7 +2,9 @@
 
 Open-circuit voltage per cell from state of charge (a typical LiPo curve from
 4.20 V full to the 3.3 V cutoff), minus the sag across the internal resistance.
-A pack at or below cutoff is empty: its ESCs stop (low-voltage cut-off).
+A pack whose charge is spent (open-circuit voltage down to the cutoff) is empty and
+its ESCs stop; judging by the open-circuit rather than the loaded voltage keeps a
+hard-pulled pack from chattering on and off.
 """
 from __future__ import annotations
 
@@ -45,12 +47,12 @@ class LipoPack:
 
     @property
     def empty(self) -> bool:
-        return self.soc <= 0.0 or self.voltage_v <= self.cutoff_v
+        return self.soc <= 0.0
 
     def draw(self, power_w: float, dt_s: float) -> None:
         """Draw electrical power for dt. Current solves P = (E - I R) I (lower root)."""
         e, r = self.open_circuit_v, self.r_ohm
-        if power_w <= 0.0:
+        if power_w <= 0.0 or self.soc <= 0.0:
             i = 0.0
         elif r <= 0.0:
             i = power_w / e
