@@ -37,8 +37,14 @@ class LipoPack:
         self.consumed_mah = 0.0
 
     @property
-    def open_circuit_v(self) -> float:
-        return self.cells * cell_ocv_v(self.soc)
+    def soc(self) -> float:
+        """State of charge [0, 1]."""
+        return self._soc
+
+    @soc.setter
+    def soc(self, value: float) -> None:
+        self._soc = value
+        self.open_circuit_v = self.cells * cell_ocv_v(value)   # cached: read every period
 
     @property
     def voltage_v(self) -> float:

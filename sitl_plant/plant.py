@@ -110,7 +110,6 @@ class Plant:
         self.mixer = Mixer(self.rows, body["arm_m"], body["k_mf_m"])
         prop = PropellerData(prop_af["radius_m"], prop_af["ct"], prop_af["cp"],
                              prop_af["rotor_inertia_kg_m2"], density_kg_m3(self.home[2]))
-        self.rotor_inertia = prop.rotor_inertia_kg_m2
         if mot["model"] == "bench_fit":
             self.motors = [BenchFitMotor(mot["c_kgf_per_v"][i], mot["v0_kgf"][i], mot["max_thrust_kgf"],
                                          bat["fit_pack_voltage_v"], self.g, prop) for i in range(4)]
@@ -119,6 +118,11 @@ class Plant:
                            for _ in range(4)]
         self.k_mf = body["k_mf_m"]
         self.efficiency = mot["efficiency"]
+        # per motor: torque per newton about x, y, z (frame table, eq. 3.46), rotor momentum per
+        # rad/s about body z (CW seen from above is +z FRD, 000 eq. 3.26), 1/k_thrust
+        d, jr = body["arm_m"], prop.rotor_inertia_kg_m2
+        self._motor_coef = [(-row.y_per_arm * d, row.x_per_arm * d, row.spin * body["k_mf_m"],
+                             -row.spin * jr, 1.0 / prop.k_thrust) for row in self.rows]
         self.lag = lag_factor(self.h_s, mot["time_constant_s"] if motor_lag else 0.0)
         n_packs = 1 if bat["layout"] == "shared" else 4
         self.packs = [LipoPack(int(bat["cells"]), bat["capacity_mah"], bat["internal_resistance_ohm"],
@@ -166,26 +170,25 @@ class Plant:
             thrust_cmd.append(0.0 if pack.empty else
                               motor.thrust_n(pwm_us_to_voltage(self.pwm_us[i]), pack.voltage_v))
 
-        rows, d, kmf, lag, jr = self.rows, self.mixer.arm_m, self.k_mf, self.lag, self.rotor_inertia
+        coef, lag = self._motor_coef, self.lag
         thrust = self.thrust_n
-        motors = self.motors
         x = self.x
         f = self.body.derivative
         h = self.h_s
         mg = m * self.g
         dist_d = inp.disturbance_ned_n[2]
+        sqrt = math.sqrt
         for k in range(self.substeps):
             fz = mx = my = mz = hz = 0.0
             for i in range(4):
                 t_i = thrust[i] + (thrust_cmd[i] - thrust[i]) * lag
                 thrust[i] = t_i
-                row = rows[i]
+                cx, cy, cz, ch, inv_k = coef[i]
                 fz -= t_i
-                mx -= row.y_per_arm * d * t_i
-                my += row.x_per_arm * d * t_i
-                mz += row.spin * kmf * t_i
-                # rotor spin about body z: CW (seen from above) is +z in FRD
-                hz -= row.spin * jr * motors[i].rotor_speed_rad_s(t_i)
+                mx += cx * t_i
+                my += cy * t_i
+                mz += cz * t_i
+                hz += ch * sqrt(t_i * inv_k)      # rotor speed from thrust (eq. 3.40)
             inp.force_frd_n = (0.0, 0.0, fz)
             inp.torque_frd_nm = (mx, my, mz)
             inp.rotor_momentum_z_nms = hz
@@ -198,7 +201,7 @@ class Plant:
                 self.on_ground = ground.constrain(x, lifting=(fz * r33 + dist_d + mg) < 0.0)
             else:
                 self.on_ground = False
-        if not ground.is_finite_state(x):
+        if not math.isfinite(sum(x)):
             raise PlantDiverged(f"state became non-finite at t={self.time_us} us: {x}")
         self.x = x
         self._update_battery(self.period_us * 1e-6)
@@ -206,10 +209,9 @@ class Plant:
 
     def _update_battery(self, dt_s: float) -> None:
         power = [0.0] * len(self.packs)
-        for i, motor in enumerate(self.motors):
-            t = self.thrust_n[i]
-            power[i % len(self.packs)] += electrical_power_w(t, motor.rotor_speed_rad_s(t), self.k_mf,
-                                                             self.efficiency)
+        for i, t in enumerate(self.thrust_n):
+            w = math.sqrt(t * self._motor_coef[i][4])
+            power[i % len(self.packs)] += electrical_power_w(t, w, self.k_mf, self.efficiency)
         power[0] += self.avionics_a * self.packs[0].open_circuit_v
         for pack, p in zip(self.packs, power):
             pack.draw(p, dt_s)

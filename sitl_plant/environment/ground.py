@@ -7,8 +7,6 @@ roll and pitch level, heading kept.
 """
 from __future__ import annotations
 
-import math
-
 from ..rigid_body import euler_from_quat, quat_from_euler, rotate_body_to_ned, rotate_ned_to_body
 
 
@@ -31,7 +29,3 @@ def constrain(x: list[float], lifting: bool) -> bool:
     if vd > 0.0:
         x[3], x[4], x[5] = rotate_ned_to_body(q, (vn, ve, 0.0))
     return False
-
-
-def is_finite_state(x) -> bool:
-    return all(math.isfinite(v) for v in x)

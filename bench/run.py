@@ -1,0 +1,7 @@
+"""`make bench`: every benchmark of the project, printing figures and ratios."""
+import runpy
+from pathlib import Path
+
+HERE = Path(__file__).parent
+for name in ("plant_bench.py",):
+    runpy.run_path(str(HERE / name), run_name="__main__")

@@ -1,0 +1,1 @@
+"""Ground-side tools: telemetry inspection, missions, parameters, reports."""
