@@ -1,0 +1,1 @@
+"""Emulated EEPROM image, parameters, gain table and mission store."""
