@@ -23,7 +23,9 @@ from .motor import (BenchFitMotor, PropellerData, SquareLawMotor, electrical_pow
                     pwm_us_to_voltage)
 from .rigid_body import BodyInputs, RigidBody, euler_from_quat, quat_from_euler, rotate_body_to_ned, rotate_ned_to_body
 from .sensors.baro import Barometer
-from .sensors.gps import Gps, GpsFix, ned_to_geodetic
+from quadsitl_common.geodesy import ned_to_geodetic
+
+from .sensors.gps import Gps, GpsFix
 from .sensors.imu import ImuAxis3
 from .sensors.mag import Magnetometer, earth_field_ned_gauss
 from .sensors.noise import NoiseSource

@@ -5,19 +5,11 @@ receiver's solution arrives after the instant it describes.
 """
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 
-EARTH_RADIUS_M = 6378137.0   # WGS-84 equatorial radius, flat-earth projection about home
+from quadsitl_common.geodesy import ned_to_geodetic
 
-
-def ned_to_geodetic(n_m: float, e_m: float, d_m: float, home) -> tuple[float, float, float]:
-    """Flat-earth NED offset from home -> (lat deg, lon deg, alt m AMSL)."""
-    lat0, lon0, alt0 = home
-    lat = lat0 + math.degrees(n_m / EARTH_RADIUS_M)
-    lon = lon0 + math.degrees(e_m / (EARTH_RADIUS_M * math.cos(math.radians(lat0))))
-    return lat, lon, alt0 - d_m
 
 
 @dataclass(frozen=True)
