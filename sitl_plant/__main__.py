@@ -99,6 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bind", default="127.0.0.1", help="address to bind the sim port on")
     p.add_argument("--speed", type=_speed, default=None, metavar="S|max",
                    help="sim time = S x wall clock, or 'max' (default: max)")
+    p.add_argument("--no-lockstep", action="store_true",
+                   help="real-time mode: run on the wall clock (at --speed, default 1) with the newest controls")
     p.add_argument("--airframe", default="savs", help=f"preset name ({', '.join(airframes.available())}) or JSON path")
     p.add_argument("--set", dest="overrides", type=_override, action="append", default=[],
                    metavar="GROUP.KEY=VALUE", help="override one airframe value")
@@ -166,8 +168,10 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
     t0 = time.monotonic()
+    if args.no_lockstep and args.speed is None:
+        sim.speed = 1.0
     try:
-        sim.run()
+        sim.run_free() if args.no_lockstep else sim.run()
     finally:
         if log is not None:
             log.close()

@@ -202,6 +202,45 @@ class LockstepSimulator:
             self.stats.steps += 1
         return self.stats
 
+    def run_free(self) -> LinkStats:
+        """Real-time mode (no lockstep): advance on the wall clock with the newest valid controls."""
+        speed = self.speed or 1.0
+        self.wait_for_firmware()
+        pwm_us, armed = [1000.0] * 4, False
+        wall0 = time.monotonic()
+        sim0_us = self.plant.time_us
+        self.sock.settimeout(0.0)
+        while not self.stop_requested:
+            sample = self.plant.sample()
+            if self.truth_log is not None:
+                self.truth_log.write(sample.truth)
+            if self.duration_us is not None and sample.time_us >= self.duration_us:
+                break
+            lag = wall0 + (sample.time_us - sim0_us) * 1e-6 / speed - time.monotonic()
+            if lag > 0:
+                time.sleep(lag)
+            self.sock.sendto(self.encode_sample(sample), self.peer)
+            while True:
+                try:
+                    data, addr = self.sock.recvfrom(65535)
+                except (BlockingIOError, socket.timeout):
+                    break
+                except (InterruptedError, ConnectionResetError):
+                    continue
+                msgs, nbad = parse_datagram(self.mav, data)
+                if nbad:
+                    self._bad("malformed datagram", f"{len(data)} bytes from {addr[0]}:{addr[1]}")
+                for msg in msgs:
+                    if msg.get_type() == "HIL_ACTUATOR_CONTROLS":
+                        got = self._controls_from(msg, msg.time_usec)
+                        if got is not None:
+                            pwm_us, armed = got
+                    elif msg.get_type() != "HEARTBEAT":
+                        self._bad("unexpected message", f"{msg.get_type()} on the sim link")
+            self.plant.advance(pwm_us, armed)
+            self.stats.steps += 1
+        return self.stats
+
     def summary(self, wall_s: float) -> str:
         st = self.stats
         sim_s = self.plant.time_us * 1e-6

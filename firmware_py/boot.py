@@ -1,0 +1,128 @@
+"""Boot sequence: mount the EEPROM image, load parameters and the gain table, build the modules.
+
+Every problem found on the way (a corrupt or foreign image, a bad area, a gain
+table that cannot be read or does not fit) is reported in one line and the
+firmware carries on with defaults, so a wiped or damaged EEPROM still flies.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .control.lqr_design import design_hover_lqr
+from .control.pwm import PwmMapper
+from .control.state_feedback import StateFeedback
+from .model import VehicleModel
+from .storage.eeprom import AreaTooSmall, Eeprom
+from .storage.gains import GainEntry, GainTableError, load_table, store_table
+from .storage.param_table import TABLE
+from .storage.params import ParamStore
+
+
+@dataclass(frozen=True)
+class Board:
+    name: str
+    storage_bytes: int
+    default_loop_hz: int
+
+
+BOARDS = {
+    "pixhawk": Board("pixhawk", 16384, 400),     # FMU FRAM area
+    "mega2560": Board("mega2560", 4096, 200),    # ATmega2560 EEPROM, a slower loop
+}
+
+
+def mount_storage(storage, board: Board, set_aside, say) -> Eeprom:
+    eeprom = Eeprom(storage, board.name)
+    report = eeprom.mount(set_aside)
+    if report.image == "foreign":
+        say(f"EEPROM image rejected ({report.reason}); kept aside as {report.set_aside_to}; "
+            f"starting on defaults")
+    elif report.image == "blank":
+        say("EEPROM blank: formatted, starting on defaults")
+    for name in report.bad_areas:
+        say(f"EEPROM area '{name}' is corrupt in both copies: using defaults for it")
+    for name in report.recovered_areas:
+        say(f"EEPROM area '{name}': newest copy damaged, recovered the previous one")
+    return eeprom
+
+
+def load_params(eeprom: Eeprom, say) -> ParamStore:
+    params = ParamStore(TABLE, eeprom)
+    empty = eeprom.read_area("params") is None
+    rep = params.load()
+    if rep.problem and not empty:
+        say(f"parameters: {rep.problem}; using defaults")
+    for name, reason in rep.rejected:
+        say(f"parameter {name} in EEPROM refused ({reason}); using its default")
+    if rep.unknown_keys:
+        say(f"parameters: ignored {len(rep.unknown_keys)} unknown key(s) {list(rep.unknown_keys)}")
+    return params
+
+
+def vehicle_model(params: ParamStore) -> VehicleModel:
+    g = params.get
+    return VehicleModel(g("VEH_MASS"), (g("VEH_IXX"), g("VEH_IYY"), g("VEH_IZZ")), g("VEH_ARM"),
+                        g("VEH_KMF"), tuple(g(f"MOT_C{i}") for i in range(1, 5)),
+                        tuple(g(f"MOT_V0{i}") for i in range(1, 5)))
+
+
+def bryson_x_max(params: ParamStore) -> dict[str, float]:
+    """Bryson-rule maxima from the LQR_MAX_* parameters, in SI units."""
+    g = params.get
+    return {"pos": g("LQR_MAX_POS"), "alt": g("LQR_MAX_ALT"), "ang": math.radians(g("LQR_MAX_ANG")),
+            "yaw": math.radians(g("LQR_MAX_YAW")), "vel": g("LQR_MAX_VEL"),
+            "rate": math.radians(g("LQR_MAX_RATE"))}
+
+
+def default_gain_table(params: ParamStore, model: VehicleModel) -> list[GainEntry]:
+    """12-state LQR at hover, Bryson-rule weights (seed 001 sec. 4.2.3.1), R from LQR_MAX_VOLT."""
+    return [design_hover_lqr(model, bryson_x_max(params), u_max=params.get("LQR_MAX_VOLT"))]
+
+
+def load_gains(eeprom: Eeprom, params: ParamStore, model: VehicleModel, say) -> list[GainEntry]:
+    try:
+        table = load_table(eeprom)
+    except GainTableError as exc:
+        say(f"gain table in EEPROM unreadable ({exc}); designing the default")
+        table = None
+    if table:
+        return table
+    table = default_gain_table(params, model)
+    try:
+        store_table(eeprom, table)
+        say(f"gain table: designed the default 12-state hover LQR and stored it")
+    except (AreaTooSmall, GainTableError) as exc:
+        say(f"gain table not stored: {exc}")
+    return table
+
+
+def build_controller(params: ParamStore, model: VehicleModel, gains: list[GainEntry]):
+    if params.get("CTRL_TYPE") == 1:
+        from .control.ismc import Ismc
+        g = params.get
+        return Ismc(model, lam_att=g("ISMC_LAM_ATT"), lam_pos=g("ISMC_LAM_POS"), lam_alt=g("ISMC_LAM_ALT"),
+                    k_att=g("ISMC_K_ATT"), k_pos=g("ISMC_K_POS"), k_alt=g("ISMC_K_ALT"), phi=g("ISMC_PHI"),
+                    switching=("sgn", "sat", "tanh")[g("ISMC_SWITCH")])
+    full = [e for e in gains if e.states == "full12"]
+    if not full:
+        raise ValueError("the gain table has no full12 entry for the state-feedback controller")
+    return StateFeedback(full[0], model)
+
+
+def build_estimator(params: ParamStore, model: VehicleModel, loop_hz: int):
+    from .estimation.design import EstimatorConfig
+    from .estimation.estimator import Estimator
+    g = params.get
+    cfg = EstimatorConfig(accel_noise_m_s2=g("EST_ACC_NOISE"), gyro_noise_rad_s=g("EST_GYR_NOISE"),
+                          mag_noise_gauss=g("EST_MAG_NOISE"), baro_noise_pa=g("EST_BARO_NOISE"),
+                          gps_pos_noise_m=g("EST_GPS_P_NOISE"), gps_vel_noise_m_s=g("EST_GPS_V_NOISE"),
+                          accel_bias_walk_m_s2_sqrt_s=g("EST_ABIAS_PNOISE"),
+                          gyro_bias_walk_rad_s_sqrt_s=g("EST_GBIAS_PNOISE"),
+                          gps_delay_s=g("EKF2_GPS_DELAY") / 1000.0,
+                          mag_declination_rad=math.radians(g("EKF2_MAG_DECL")))
+    return Estimator(model, cfg, loop_hz)
+
+
+def build_pwm(params: ParamStore) -> PwmMapper:
+    return PwmMapper(params.get("PWM_MIN"), params.get("PWM_MAX"), params.get("PWM_DISARMED"))

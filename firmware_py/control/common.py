@@ -1,0 +1,55 @@
+"""Small pieces shared by the control laws: the output record, angle wrap, switching functions."""
+from __future__ import annotations
+
+import math
+from typing import Callable, NamedTuple
+
+TWO_PI = 2.0 * math.pi
+
+
+class ControlOutput(NamedTuple):
+    """What a control law returns each tick.
+
+    volts_v: ESC command voltage per motor [V], seed numbering 1..4, in [0, 5].
+    saturated: at least one motor (or force) hit its limit this tick.
+    nonfinite: the inputs or the computed outputs were not finite; ``volts_v`` then holds
+        the safe value (u_eq, the hover volts) and the law's fault counter was incremented.
+    """
+    volts_v: tuple[float, float, float, float]
+    saturated: bool
+    nonfinite: bool
+
+
+def wrap_pi(angle_rad: float) -> float:
+    """Wrap to [-pi, pi]."""
+    return math.remainder(angle_rad, TWO_PI)
+
+
+def sgn(x: float) -> float:
+    """Ideal switching, seed 000 eq. 5.79 (sgn(0) = 0)."""
+    return (x > 0.0) - (x < 0.0)
+
+
+def sat(x: float) -> float:
+    """Boundary layer, eq. 5.80: linear inside |x| < 1, +-1 outside (x = s / Phi)."""
+    return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+
+
+SWITCHING: dict[str, Callable[[float], float]] = {"sgn": sgn, "sat": sat, "tanh": math.tanh}
+"""Switching functions of seed 000 sec. 5.2.1 (eq. 5.79-5.81), applied to s / Phi."""
+
+
+def get_switching(name: str) -> Callable[[float], float]:
+    try:
+        return SWITCHING[name]
+    except KeyError:
+        raise ValueError(f"unknown switching function {name!r}; choose one of {sorted(SWITCHING)}"
+                         ) from None
+
+
+def all_finite(values) -> bool:
+    isfinite = math.isfinite
+    for v in values:
+        if not isfinite(v):
+            return False
+    return True

@@ -1,0 +1,277 @@
+"""Integral sliding-mode cascade of seed 000 (Cardoso 2020, sec. 5.2.2, eq. 5.82-5.95), in NED.
+
+Surfaces (eq. 5.82-5.83, n = 3):  s = e' + 2 lambda e + lambda^2 int(e) dt,  e = x - x_r.
+Law (eq. 5.88-5.89, with -k sw(s) as in 5.89-5.95):
+    v = x_r'' - 2 lambda e' - lambda^2 e - k sw(s / Phi),   sw = sgn | sat | tanh (eq. 5.79-5.81)
+which gives s' = -k sw(s/Phi) + (model error), so s -> 0 and then e obeys
+(d/dt + lambda)^2 int(e) = 0: an integral action with a double pole at -lambda.
+
+Outer loop (position), one surface per NED axis, lambda_pos (seed: 0.5) for N and E and
+lambda_alt for D (a separate altitude lambda). Frame conversion from the seed: seed
+000 has z *up* (L445-449); here D is down. With e_D = D - D_r = -e_z and sw odd,
+s_D = -s_z, and the seed's u1 = m/(c phi c theta) (-k sw(s_z) + z_r'' - 2 lambda e_z' -
+lambda^2 e_z + g) (eq. 5.95) becomes
+    u1 = m (g - v_D) / (cos phi cos theta),  v_D = D_r'' - 2 lambda e_D' - lambda^2 e_D - k sw(s_D/Phi).
+v_N, v_E are the virtual accelerations u_x, u_y of eq. 5.93-5.94.
+
+Desired attitude (eq. 5.76-5.78). Seed 000 assumes psi ~ 0 (its translational model 3.14
+has no yaw); here (v_N, v_E) are rotated by the estimated yaw into the heading frame,
+a_f = c psi v_N + s psi v_E (forward), a_r = -s psi v_N + c psi v_E (right), so the
+law works at any heading. With u_z = g - v_D (the vertical specific thrust, the
+seed's undefined u_z) the Z-Y-X thrust direction gives exactly
+    theta_d = atan(-a_f / u_z),   phi_d = atan(a_r cos(theta_d) / u_z),
+which is eq. 5.78 re-derived for the Z-Y-X model (the seed's version inverts its
+simplified 3.14; the two agree to first order). The horizontal demand is scaled down
+so the tilt stays within ``max_tilt_rad``; u_z is kept in [0.25 g, 2 g].
+
+Inner loop (attitude), lambda_att (seed: 5) for roll and pitch, lambda_yaw for yaw:
+    tau_x = Ixx v_phi   - (Iyy - Izz) Q R       (eq. 5.90; seed: u2 = tau_x / l)
+    tau_y = Iyy v_theta - (Izz - Ixx) R P       (eq. 5.91; seed: u3 = tau_y / l)
+    tau_z = Izz v_psi   - (Ixx - Iyy) P Q       (eq. 5.92; seed: u4)
+with v the law above on the Euler-angle errors (yaw error wrapped to [-pi, pi]),
+Euler rates from the body rates by eq. 3.27, and the small-angle step of seed 000
+eq. 3.27-3.28 (Euler accelerations taken as body angular accelerations). The seed
+puts -k sw(s) outside the I/l factor; here k is inside, in rad/s^2 (k_seed = k I / l).
+The firmware model has no rotor inertia, so the seed's I_r Omega gyroscopic terms are
+left to the switching term as a model error.
+
+Desired-angle derivatives (the inner loop needs phi_d', theta_d', seed L1675):
+``desired_rates="filtered"`` takes phi_d' and theta_d' from a first-order filtered
+("dirty") derivative, D(s) = s / (tau s + 1), of the outer loop's phi_d, theta_d;
+phi_d'' = theta_d'' = 0. ``"zero"`` takes them all as zero (the inner loop then damps
+the absolute rate). psi_d' is the reference yaw rate, psi_d'' = 0.
+
+Integrators and limits: the position error is limited (horizontal norm to
+``max_pos_err_m``, vertical to ``max_alt_err_m``), as in ``StateFeedback``, so a far
+waypoint gives a cruise on the surface at |e'| = 2 lambda e_max instead of an
+unbounded demand; an axis integrates only while its error is inside that limit
+(conditional integration), and every integral is clamped (``pos_int_limit_m_s``,
+``att_int_limit_rad_s``). All integrators and filters are reset while ``armed`` is
+False (and by ``reset()``); the output is then 0 V. dt comes from
+``StateEstimate.time_us`` and is clamped to [0, ``dt_max_s``] (the first tick after a
+reset uses ``dt_nominal_s``). Non-finite inputs or outputs give the hover volts with
+``nonfinite`` set and ``fault_count`` incremented; non-finite results also reset the
+integrators.
+"""
+from __future__ import annotations
+
+import math
+
+from ..messages import Reference, StateEstimate
+from ..model import V_MIN, VehicleModel
+from .allocation import PlusAllocator
+from .common import ControlOutput, all_finite, get_switching, wrap_pi
+
+DEG = math.pi / 180.0
+
+
+class Ismc:
+    """ISMC cascade: StateEstimate + Reference -> four ESC volts.
+
+    Gains: ``lambda_*`` [1/s]; ``k_pos``/``k_alt`` [m/s^2] with ``phi_pos``/``phi_alt`` [m/s];
+    ``k_att``/``k_yaw`` [rad/s^2] with ``phi_att``/``phi_yaw`` [rad/s]. ``switching`` is
+    "sgn", "sat" or "tanh" (seed 000 recommends tanh).
+    """
+
+    def __init__(self, model: VehicleModel, *,
+                 lambda_pos: float = 0.5, lambda_alt: float = 1.0,
+                 lambda_att: float = 5.0, lambda_yaw: float = 5.0,
+                 k_pos: float = 1.0, phi_pos: float = 0.5,
+                 k_alt: float = 2.0, phi_alt: float = 0.5,
+                 k_att: float = 5.0, phi_att: float = 0.25,
+                 k_yaw: float = 2.0, phi_yaw: float = 0.25,
+                 switching: str = "tanh",
+                 max_tilt_rad: float = 25.0 * DEG,
+                 max_pos_err_m: float = 1.0, max_alt_err_m: float = 0.5,
+                 pos_int_limit_m_s: float = 2.0, att_int_limit_rad_s: float = 0.2,
+                 desired_rates: str = "filtered", desired_rate_tau_s: float = 0.05,
+                 dt_nominal_s: float = 0.0025, dt_max_s: float = 0.02,
+                 armed: bool = False):
+        positive = dict(lambda_pos=lambda_pos, lambda_alt=lambda_alt, lambda_att=lambda_att,
+                        lambda_yaw=lambda_yaw, phi_pos=phi_pos, phi_alt=phi_alt, phi_att=phi_att,
+                        phi_yaw=phi_yaw, max_tilt_rad=max_tilt_rad, max_pos_err_m=max_pos_err_m,
+                        max_alt_err_m=max_alt_err_m, pos_int_limit_m_s=pos_int_limit_m_s,
+                        att_int_limit_rad_s=att_int_limit_rad_s,
+                        desired_rate_tau_s=desired_rate_tau_s, dt_nominal_s=dt_nominal_s,
+                        dt_max_s=dt_max_s)
+        for name, v in positive.items():
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name} must be positive and finite, got {v!r}")
+        for name, v in dict(k_pos=k_pos, k_alt=k_alt, k_att=k_att, k_yaw=k_yaw).items():
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} must be >= 0 and finite, got {v!r}")
+        if max_tilt_rad >= 80.0 * DEG:
+            raise ValueError("max_tilt_rad must be below 80 deg")
+        if desired_rates not in ("filtered", "zero"):
+            raise ValueError(f"desired_rates must be 'filtered' or 'zero', got {desired_rates!r}")
+        self.model = model
+        self.alloc = PlusAllocator(model)
+        self.sw = get_switching(switching)
+        self.switching = switching
+        self.lam = (lambda_pos, lambda_pos, lambda_alt)              # N, E, D
+        self.k_p = (k_pos, k_pos, k_alt)
+        self.inv_phi_p = (1.0 / phi_pos, 1.0 / phi_pos, 1.0 / phi_alt)
+        self.lam_a = (lambda_att, lambda_att, lambda_yaw)            # phi, theta, psi
+        self.k_a = (k_att, k_att, k_yaw)
+        self.inv_phi_a = (1.0 / phi_att, 1.0 / phi_att, 1.0 / phi_yaw)
+        self.max_tilt_rad = max_tilt_rad
+        self._tan_tilt = math.tan(max_tilt_rad)
+        self.max_pos_err_m = max_pos_err_m
+        self.max_alt_err_m = max_alt_err_m
+        self.pos_int_limit_m_s = pos_int_limit_m_s
+        self.att_int_limit_rad_s = att_int_limit_rad_s
+        self.desired_rates = desired_rates
+        self.tau_d = desired_rate_tau_s
+        self.dt_nominal_s = dt_nominal_s
+        self.dt_max_s = dt_max_s
+        self._uz_min, self._uz_max = 0.25 * model.g, 2.0 * model.g
+        self._min_cos = math.cos(max_tilt_rad) ** 2        # floor of cos(phi) cos(theta) in u1
+        self.fault_count = 0
+        self._armed = False
+        self.reset()
+        self.armed = armed
+
+    # ------------------------------------------------------------------ state
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    @armed.setter
+    def armed(self, value: bool) -> None:
+        if not value:
+            self.reset()
+        self._armed = bool(value)
+
+    def reset(self) -> None:
+        """Zero the integrators and the desired-rate filters (called while disarmed)."""
+        self.int_pos = [0.0, 0.0, 0.0]          # int(e) N, E, D [m s]
+        self.int_att = [0.0, 0.0, 0.0]          # int(e) phi, theta, psi [rad s]
+        self._t_prev_us: int | None = None
+        self._ang_d_prev: tuple[float, float] | None = None
+        self._ang_d_rate = [0.0, 0.0]
+        self.s_pos = (0.0, 0.0, 0.0)
+        self.s_att = (0.0, 0.0, 0.0)
+        self.desired_euler = (0.0, 0.0, 0.0)
+        self.thrust_n = 0.0
+        self.torque_nm = (0.0, 0.0, 0.0)
+
+    # ------------------------------------------------------------------ law
+    def update(self, est: StateEstimate, ref: Reference) -> ControlOutput:
+        if not self._armed:
+            self.reset()
+            return ControlOutput((V_MIN,) * 4, False, False)
+        pos, vel = est.pos_ned_m, est.vel_ned_m_s
+        phi, theta, psi = est.euler_rad
+        p, q, r = est.rates_frd_rad_s
+        if not (all_finite(pos) and all_finite(vel) and all_finite(est.euler_rad)
+                and all_finite(est.rates_frd_rad_s) and all_finite(ref.pos_ned_m)
+                and all_finite(ref.vel_ned_m_s) and all_finite(ref.accel_ned_m_s2)
+                and math.isfinite(ref.yaw_rad) and math.isfinite(ref.yaw_rate_rad_s)):
+            self.fault_count += 1
+            return ControlOutput(self.alloc.hover_volts, False, True)
+
+        # dt from the sample timestamps, clamped
+        if self._t_prev_us is None:
+            dt = self.dt_nominal_s
+        else:
+            dt = (est.time_us - self._t_prev_us) * 1e-6
+            dt = 0.0 if dt < 0.0 else self.dt_max_s if dt > self.dt_max_s else dt
+        self._t_prev_us = est.time_us
+        sw = self.sw
+        g = self.model.g
+
+        # ---- outer loop: position surfaces (eq. 5.93-5.95 in NED)
+        e = [pos[0] - ref.pos_ned_m[0], pos[1] - ref.pos_ned_m[1], pos[2] - ref.pos_ned_m[2]]
+        eh = math.hypot(e[0], e[1])
+        h_free = eh <= self.max_pos_err_m
+        if not h_free:
+            k = self.max_pos_err_m / eh
+            e[0] *= k
+            e[1] *= k
+        v_free = -self.max_alt_err_m <= e[2] <= self.max_alt_err_m
+        if not v_free:
+            e[2] = self.max_alt_err_m if e[2] > 0.0 else -self.max_alt_err_m
+        ip = self.int_pos
+        lim = self.pos_int_limit_m_s
+        acc = [0.0, 0.0, 0.0]
+        s_out = [0.0, 0.0, 0.0]
+        for j in range(3):
+            if h_free if j < 2 else v_free:
+                i_j = ip[j] + e[j] * dt
+                ip[j] = -lim if i_j < -lim else lim if i_j > lim else i_j
+            lam = self.lam[j]
+            de = vel[j] - ref.vel_ned_m_s[j]
+            s = de + 2.0 * lam * e[j] + lam * lam * ip[j]
+            s_out[j] = s
+            acc[j] = (ref.accel_ned_m_s2[j] - 2.0 * lam * de - lam * lam * e[j]
+                      - self.k_p[j] * sw(s * self.inv_phi_p[j]))
+        self.s_pos = (s_out[0], s_out[1], s_out[2])
+
+        # ---- desired roll/pitch (eq. 5.76-5.78, heading frame, Z-Y-X)
+        uz = g - acc[2]
+        uz = self._uz_min if uz < self._uz_min else self._uz_max if uz > self._uz_max else uz
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        a_f = cpsi * acc[0] + spsi * acc[1]
+        a_r = -spsi * acc[0] + cpsi * acc[1]
+        a_h = math.hypot(a_f, a_r)
+        a_lim = uz * self._tan_tilt
+        if a_h > a_lim:
+            k = a_lim / a_h
+            a_f *= k
+            a_r *= k
+        theta_d = math.atan2(-a_f, uz)
+        phi_d = math.atan2(a_r * math.cos(theta_d), uz)
+        psi_d = ref.yaw_rad
+        # desired-angle derivatives
+        if self.desired_rates == "filtered":
+            prev = self._ang_d_prev
+            if prev is not None and dt > 0.0:
+                a = 1.0 / (self.tau_d + dt)
+                rd = self._ang_d_rate
+                rd[0] = (self.tau_d * rd[0] + (phi_d - prev[0])) * a
+                rd[1] = (self.tau_d * rd[1] + (theta_d - prev[1])) * a
+            self._ang_d_prev = (phi_d, theta_d)
+            dphi_d, dtheta_d = self._ang_d_rate
+        else:
+            dphi_d = dtheta_d = 0.0
+        self.desired_euler = (phi_d, theta_d, psi_d)
+
+        # ---- inner loop: attitude surfaces (eq. 5.90-5.92)
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        cth = math.cos(theta)
+        qs_rc = q * sphi + r * cphi
+        eul_rate = (p + math.tan(theta) * qs_rc, q * cphi - r * sphi, qs_rc / cth)   # eq. 3.27
+        ea = (phi - phi_d, theta - theta_d, wrap_pi(psi - psi_d))
+        dea = (eul_rate[0] - dphi_d, eul_rate[1] - dtheta_d, eul_rate[2] - ref.yaw_rate_rad_s)
+        ia = self.int_att
+        lim = self.att_int_limit_rad_s
+        va = [0.0, 0.0, 0.0]
+        s_out = [0.0, 0.0, 0.0]
+        for j in range(3):
+            i_j = ia[j] + ea[j] * dt
+            ia[j] = -lim if i_j < -lim else lim if i_j > lim else i_j
+            lam = self.lam_a[j]
+            s = dea[j] + 2.0 * lam * ea[j] + lam * lam * ia[j]
+            s_out[j] = s
+            va[j] = -2.0 * lam * dea[j] - lam * lam * ea[j] - self.k_a[j] * sw(s * self.inv_phi_a[j])
+        self.s_att = (s_out[0], s_out[1], s_out[2])
+        ixx, iyy, izz = self.model.inertia_kg_m2
+        tx = ixx * va[0] - (iyy - izz) * q * r
+        ty = iyy * va[1] - (izz - ixx) * r * p
+        tz = izz * va[2] - (ixx - iyy) * p * q
+        cc = cphi * cth
+        if cc < self._min_cos:
+            cc = self._min_cos
+        thrust = self.model.mass_kg * uz / cc
+        self.thrust_n = thrust
+        self.torque_nm = (tx, ty, tz)
+
+        out = self.alloc.volts(thrust, tx, ty, tz)
+        if out.nonfinite or not all_finite(out.volts_v):
+            self.fault_count += 1
+            self.int_pos = [0.0, 0.0, 0.0]
+            self.int_att = [0.0, 0.0, 0.0]
+            self._ang_d_prev = None
+            self._ang_d_rate = [0.0, 0.0]
+            return ControlOutput(self.alloc.hover_volts, False, True)
+        return out

@@ -1,0 +1,140 @@
+"""The parameter table: one row per parameter, the single source of docs, EEPROM keys and
+PARAM_VALUE replies (ArduPilot's AP_GROUPINFO + @Param, in one place).
+
+KEY RULES (the EEPROM stores values by key, not by name or position):
+- A key is permanent. A new parameter takes `NEXT_KEY` and `NEXT_KEY` is incremented.
+- A removed parameter's key goes to `RETIRED_KEYS` and is never given out again, so an old
+  image can never load a value into the wrong parameter. Renaming keeps the key.
+- Changing a parameter's type or meaning needs a new key (retire the old one).
+- Key 0 is never used.
+Names are <= 16 characters (MAVLink param_id). Where PX4 has the parameter (and MAVSDK or
+QGroundControl read it) the row uses PX4's name, unit and meaning.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+INT32, REAL32 = "INT32", "REAL32"
+MAV_PARAM_TYPE = {INT32: 6, REAL32: 9}     # MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
+NAME_MAX = 16
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    key: int            # permanent storage key (uint16), see the rules above
+    type: str           # INT32 or REAL32
+    default: float | int
+    min: float | int
+    max: float | int
+    unit: str
+    description: str
+
+
+def _r(name, key, default, lo, hi, unit, description):
+    return Param(name, key, REAL32, default, lo, hi, unit, description)
+
+
+def _i(name, key, default, lo, hi, unit, description):
+    return Param(name, key, INT32, default, lo, hi, unit, description)
+
+
+TABLE: tuple[Param, ...] = (
+    # Vehicle model the firmware designs and estimates with (seed 001 ch. III; model.py).
+    _r("VEH_MASS", 1, 0.540, 0.05, 10.0, "kg", "Take-off mass"),
+    _r("VEH_IXX", 2, 0.0081, 1e-5, 1.0, "kg m^2", "Roll moment of inertia"),
+    _r("VEH_IYY", 3, 0.0081, 1e-5, 1.0, "kg m^2", "Pitch moment of inertia"),
+    _r("VEH_IZZ", 4, 0.0162, 1e-5, 2.0, "kg m^2", "Yaw moment of inertia"),
+    _r("VEH_ARM", 5, 0.38, 0.05, 2.0, "m", "Centre of gravity to motor axis (d)"),
+    _r("VEH_KMF", 6, 0.014, 1e-4, 0.2, "m", "Yaw torque per newton of thrust (K_MF)"),
+    _r("MOT_C1", 7, 0.398, 0.01, 5.0, "kgf/V", "Motor 1 (front) bench slope c in F = (c V - V0) g"),
+    _r("MOT_C2", 8, 0.398, 0.01, 5.0, "kgf/V", "Motor 2 (right) bench slope"),
+    _r("MOT_C3", 9, 0.398, 0.01, 5.0, "kgf/V", "Motor 3 (back) bench slope"),
+    _r("MOT_C4", 10, 0.398, 0.01, 5.0, "kgf/V", "Motor 4 (left) bench slope"),
+    _r("MOT_V01", 11, 1.00, 0.0, 5.0, "kgf", "Motor 1 bench offset V0 in F = (c V - V0) g"),
+    _r("MOT_V02", 12, 1.00, 0.0, 5.0, "kgf", "Motor 2 bench offset"),
+    _r("MOT_V03", 13, 1.00, 0.0, 5.0, "kgf", "Motor 3 bench offset"),
+    _r("MOT_V04", 14, 1.00, 0.0, 5.0, "kgf", "Motor 4 bench offset"),
+    # Loop and outputs.
+    _i("SCHED_LOOP_RATE", 15, 400, 50, 1000, "Hz", "Main loop rate; every task rate must divide it"),
+    _i("PWM_MIN", 16, 1000, 800, 1400, "us", "Pulse width at zero ESC input"),
+    _i("PWM_MAX", 17, 2000, 1600, 2200, "us", "Pulse width at full ESC input"),
+    _i("PWM_DISARMED", 18, 1000, 0, 1400, "us", "Pulse width while disarmed (0: no pulses)"),
+    # Controller choice and ISMC.
+    _i("CTRL_TYPE", 19, 0, 0, 1, "", "Controller: 0 gain-table state feedback (LQR), 1 ISMC"),
+    _r("ISMC_LAM_ATT", 20, 5.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, attitude"),
+    _r("ISMC_LAM_POS", 21, 0.5, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, horizontal position"),
+    _r("ISMC_LAM_ALT", 22, 1.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, altitude"),
+    _r("ISMC_K_ATT", 23, 0.5, 0.0, 50.0, "", "ISMC switching gain, attitude"),
+    _r("ISMC_K_POS", 24, 0.2, 0.0, 50.0, "", "ISMC switching gain, horizontal position"),
+    _r("ISMC_K_ALT", 25, 0.2, 0.0, 50.0, "", "ISMC switching gain, altitude"),
+    _r("ISMC_PHI", 26, 0.1, 1e-3, 10.0, "", "ISMC boundary-layer width (sat and tanh switching)"),
+    _i("ISMC_SWITCH", 27, 2, 0, 2, "", "ISMC switching function: 0 sgn, 1 sat, 2 tanh"),
+    # LQR weights by Bryson's rule: Q_ii = 1 / max_i^2, R_jj = 1 / max_j^2.
+    _r("LQR_MAX_POS", 28, 0.5, 0.01, 100.0, "m", "Bryson maximum horizontal position error"),
+    _r("LQR_MAX_ALT", 29, 0.3, 0.01, 100.0, "m", "Bryson maximum altitude error"),
+    _r("LQR_MAX_ANG", 30, 15.0, 0.1, 90.0, "deg", "Bryson maximum roll/pitch error"),
+    _r("LQR_MAX_YAW", 31, 30.0, 0.1, 180.0, "deg", "Bryson maximum yaw error"),
+    _r("LQR_MAX_VEL", 32, 1.0, 0.01, 50.0, "m/s", "Bryson maximum velocity error"),
+    _r("LQR_MAX_RATE", 33, 45.0, 0.1, 1000.0, "deg/s", "Bryson maximum body-rate error"),
+    _r("LQR_MAX_VOLT", 34, 5.0, 0.01, 5.0, "V", "Bryson maximum ESC input deviation"),
+    # Estimator.
+    _r("EKF2_GPS_DELAY", 35, 100.0, 0.0, 300.0, "ms", "GPS measurement delay relative to IMU"),
+    _r("EKF2_MAG_DECL", 36, -21.9, -180.0, 180.0, "deg", "Magnetic declination (Brasilia: -21.9)"),
+    _r("EST_ACC_NOISE", 37, 0.04, 1e-4, 10.0, "m/s^2", "Accelerometer noise (1 sigma)"),
+    _r("EST_GYR_NOISE", 38, 0.004, 1e-5, 1.0, "rad/s", "Gyro noise (1 sigma)"),
+    _r("EST_MAG_NOISE", 39, 0.002, 1e-5, 1.0, "gauss", "Magnetometer noise (1 sigma)"),
+    _r("EST_BARO_NOISE", 40, 1.2, 0.01, 100.0, "Pa", "Barometer noise (1 sigma)"),
+    _r("EST_GPS_P_NOISE", 41, 0.15, 0.01, 50.0, "m", "GPS position noise (1 sigma)"),
+    _r("EST_GPS_V_NOISE", 42, 0.05, 0.001, 10.0, "m/s", "GPS velocity noise (1 sigma)"),
+    _r("EST_ABIAS_PNOISE", 43, 0.006, 0.0, 1.0, "m/s^3", "Accelerometer bias process noise"),
+    _r("EST_GBIAS_PNOISE", 44, 4e-5, 0.0, 1.0, "rad/s^2", "Gyro bias process noise"),
+    # Commander and navigation (PX4 names: MAVSDK and QGroundControl read these).
+    _r("MIS_TAKEOFF_ALT", 45, 2.5, 0.0, 80.0, "m", "Take-off altitude above home"),
+    _r("MPC_XY_VEL_MAX", 46, 4.0, 0.0, 20.0, "m/s", "Maximum horizontal speed"),
+    _r("MPC_Z_VEL_MAX_UP", 47, 2.0, 0.5, 8.0, "m/s", "Maximum climb rate"),
+    _r("MPC_Z_VEL_MAX_DN", 48, 1.0, 0.5, 4.0, "m/s", "Maximum descent rate"),
+    _r("MPC_LAND_SPEED", 49, 0.5, 0.1, 4.0, "m/s", "Descent rate of the final landing phase"),
+    _r("MPC_ACC_HOR", 50, 2.0, 0.1, 15.0, "m/s^2", "Horizontal acceleration of the trajectory"),
+    _r("MC_ROLLRATE_MAX", 51, 75.0, 0.0, 1800.0, "deg/s", "Maximum roll rate"),
+    _r("MC_PITCHRATE_MAX", 52, 75.0, 0.0, 1800.0, "deg/s", "Maximum pitch rate"),
+    _r("MC_YAWRATE_MAX", 53, 60.0, 0.0, 1800.0, "deg/s", "Maximum yaw rate"),
+    _r("NAV_ACC_RAD", 54, 2.0, 0.05, 200.0, "m", "Waypoint acceptance radius"),
+    _i("COM_DL_LOSS_T", 55, 10, 5, 300, "s", "Data-link loss time before the failsafe"),
+    _r("RTL_RETURN_ALT", 56, 30.0, 0.0, 150.0, "m", "Return-to-launch altitude above home"),
+    _r("BAT_LOW_THR", 57, 0.15, 0.12, 0.5, "norm", "Low battery: remaining fraction"),
+    _r("BAT_CRIT_THR", 58, 0.07, 0.05, 0.25, "norm", "Critical battery: remaining fraction"),
+    _i("BAT_N_CELLS", 59, 3, 1, 16, "", "Cells in series per pack"),
+    _i("MAV_SYS_ID", 60, 1, 1, 250, "", "MAVLink system id of this vehicle"),
+)
+NEXT_KEY = 61
+RETIRED_KEYS: frozenset[int] = frozenset()
+
+
+def validate_table(table: tuple[Param, ...], next_key: int = NEXT_KEY,
+                   retired: frozenset[int] = RETIRED_KEYS) -> None:
+    """Raise ValueError on a malformed table (TABLE is checked at import: a bad row never flies)."""
+    names, keys = set(), set()
+    for p in table:
+        where = f"parameter {p.name!r}"
+        if not p.name or len(p.name) > NAME_MAX or not p.name.isascii():
+            raise ValueError(f"{where}: name must be 1..{NAME_MAX} ASCII characters")
+        if p.name in names:
+            raise ValueError(f"{where}: duplicate name")
+        if not 0 < p.key < min(next_key, 65536):
+            raise ValueError(f"{where}: key {p.key} outside 1..{next_key - 1} (NEXT_KEY={next_key})")
+        if p.key in keys or p.key in retired:
+            raise ValueError(f"{where}: key {p.key} already used or retired")
+        if p.type not in MAV_PARAM_TYPE:
+            raise ValueError(f"{where}: type {p.type!r} is not INT32 or REAL32")
+        values = (p.default, p.min, p.max)
+        if p.type == INT32 and not all(isinstance(v, int) and -2**31 <= v < 2**31 for v in values):
+            raise ValueError(f"{where}: INT32 default/min/max must be int32")
+        if not all(math.isfinite(v) for v in values) or not p.min <= p.default <= p.max:
+            raise ValueError(f"{where}: default {p.default} outside [{p.min}, {p.max}]")
+        names.add(p.name)
+        keys.add(p.key)
+
+
+validate_table(TABLE)

@@ -1,0 +1,156 @@
+"""The vehicle: the task table and the data flow between modules. No I/O of its own.
+
+    sensors -> estimator -> commander (reference) -> controller -> pwm out     every tick
+    gcs services (receive, streams)                                            every tick
+    battery monitor 10 Hz, parameter persistence 1 Hz
+
+Everything it touches in the world goes through the Hal.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from quadsitl_common.geodesy import ned_to_geodetic
+
+from .hal import Hal
+from .messages import SensorFrame, StateEstimate
+from .scheduler import Scheduler, Task
+
+MAV_SEVERITY = {"emergency": 0, "alert": 1, "critical": 2, "error": 3, "warning": 4, "notice": 5,
+                "info": 6}
+SENSOR_GYRO, SENSOR_ACCEL, SENSOR_MAG, SENSOR_BARO = 1, 2, 4, 8
+SENSOR_GPS, SENSOR_MOTORS, SENSOR_AHRS, SENSOR_BATTERY = 32, 1 << 15, 1 << 21, 1 << 25
+SENSOR_STALE_US = 500_000
+
+
+@dataclass
+class Outputs:
+    volts: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    pwm_us: tuple[float, ...] = (1000.0, 1000.0, 1000.0, 1000.0)
+    nonfinite_count: int = 0
+
+
+class Vehicle:
+    def __init__(self, hal: Hal, *, params, estimator, controller, pwm_mapper, commander,
+                 loop_rate_hz: int, timer, log=print):
+        self.hal = hal
+        self.params = params
+        self.estimator = estimator
+        self.controller = controller
+        self.pwm_mapper = pwm_mapper
+        self.commander = commander
+        self.log = log
+        self.frame: SensorFrame | None = None
+        self.estimate: StateEstimate | None = None
+        self.reference = None
+        self.out = Outputs()
+        self.services = None            # GcsServices, attached by the builder
+        self._last_seen_us = {"mag": None, "baro": None, "gps": None}
+        self._was_armed = False
+        self.scheduler = Scheduler(loop_rate_hz, [
+            Task(self.run_estimator, loop_rate_hz, 300, name="estimator"),
+            Task(self.run_commander, loop_rate_hz, 100, name="commander"),
+            Task(self.run_controller, loop_rate_hz, 200, name="controller"),
+            Task(self.run_pwm_out, loop_rate_hz, 50, name="pwm_out"),
+            Task(self.run_gcs, loop_rate_hz, 500, priority=1, name="gcs"),
+            Task(self.run_battery_monitor, 10, 100, priority=2, name="battery"),
+            Task(self.run_param_save, 1, 20_000, priority=3, name="param_save"),
+        ], timer=timer)
+
+    # ------------------------------------------------------------------ fast tasks
+    def tick(self, frame: SensorFrame) -> None:
+        self.frame = frame
+        for name in ("mag", "baro", "gps"):
+            if getattr(frame, name) is not None:
+                self._last_seen_us[name] = frame.imu.time_us
+        self.scheduler.tick()
+
+    def run_estimator(self) -> None:
+        self.estimate = self.estimator.update(self.frame, self.out.volts)
+
+    def run_commander(self) -> None:
+        self.reference = self.commander.update(self.estimate)
+
+    def run_controller(self) -> None:
+        armed = self.commander.armed
+        if armed != self._was_armed:
+            self.controller.reset()          # integrators start from zero at every arming
+            self._was_armed = armed
+        self.controller.armed = armed and self.reference is not None
+        if self.reference is None:
+            self.out.volts = (0.0, 0.0, 0.0, 0.0)
+            return
+        result = self.controller.update(self.estimate, self.reference)
+        if result.nonfinite:
+            self.out.nonfinite_count += 1
+            if self.out.nonfinite_count == 1:
+                self.notify("critical", "controller output not finite: holding hover volts")
+        self.out.volts = result.volts_v
+
+    def run_pwm_out(self) -> None:
+        armed = self.commander.armed
+        self.out.pwm_us = self.pwm_mapper(self.out.volts, armed and self.reference is not None)
+        self.hal.pwm.write(self.out.pwm_us, armed)
+
+    def run_gcs(self) -> None:
+        if self.services is not None:
+            self.services.update()
+
+    def run_battery_monitor(self) -> None:
+        pass    # battery failsafes come with the GCS/failsafe issue; readings are already streamed
+
+    def run_param_save(self) -> None:
+        try:
+            self.params.save()
+        except Exception as exc:   # a full or failing EEPROM must not stop the loop
+            self.notify("error", f"parameter save failed: {exc}"[:50])
+
+    # ------------------------------------------------------------------ views for services
+    def notify(self, severity: str | int, text: str) -> None:
+        sev = MAV_SEVERITY[severity] if isinstance(severity, str) else severity
+        self.log(f"firmware_py: {text}")
+        if self.services is not None:
+            self.services.statustext(sev, text)
+
+    def pwm_us(self):
+        return self.out.pwm_us
+
+    def batteries(self):
+        return self.hal.sensors.batteries()
+
+    def load(self) -> float:
+        return self.scheduler.load
+
+    def bad_input_count(self) -> int:
+        stats = getattr(self.hal.sensors, "stats", None)
+        return sum(stats.counts.values()) if stats is not None else 0
+
+    def geodetic(self):
+        est = self.estimate
+        return ned_to_geodetic(*est.pos_ned_m, est.origin)
+
+    def home_altitude_amsl(self) -> float | None:
+        est, home = self.estimate, self.commander.home_ned
+        if est is None or est.origin is None:
+            return None
+        return est.origin[2] - (home[2] if home else 0.0)
+
+    def sensor_health_bits(self) -> int:
+        now = self.frame.imu.time_us if self.frame else 0
+        bits = SENSOR_GYRO | SENSOR_ACCEL | SENSOR_MOTORS
+        for name, bit in (("mag", SENSOR_MAG), ("baro", SENSOR_BARO), ("gps", SENSOR_GPS)):
+            seen = self._last_seen_us[name]
+            if seen is not None and now - seen < (2_000_000 if name == "gps" else SENSOR_STALE_US):
+                bits |= bit
+        if self.estimate is not None and self.estimate.valid:
+            bits |= SENSOR_AHRS
+        b = self.batteries()
+        if b and all(x.remaining < 0 or x.remaining > 0.0 for x in b) and \
+                all(math.isfinite(x.voltage_v) for x in b):
+            bits |= SENSOR_BATTERY
+        return bits
+
+    @property
+    def estimate_view(self):
+        return self.estimate
