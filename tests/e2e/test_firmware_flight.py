@@ -1,0 +1,49 @@
+"""Plant + firmware over UDP, flown by a pymavlink ground station: arm, take off, hold, land."""
+import numpy as np
+import pytest
+
+from sitl_plant import truth_log
+from tests.e2e.gcs_client import M, GroundStation
+from tests.e2e.sitl_run import Sitl
+
+HOLD_S = 20.0
+SETTLE_S = 4.0
+
+
+def fly_hover(tmp_path, ctrl_type: int):
+    run = Sitl(tmp_path, plant_args=[], firmware_args=["--wipe"])
+    gcs = GroundStation(run.gcs_port, target_system=run.instance + 1)
+    try:
+        gcs.wait_heartbeat()
+        # choose the controller over MAVLink, as a user would
+        gcs.conn.mav.param_set_send(gcs.target, 1, b"CTRL_TYPE", float(ctrl_type), M.MAV_PARAM_TYPE_REAL32)
+        gcs.wait(lambda m: m.param_id == "CTRL_TYPE", "PARAM_VALUE", 10, "CTRL_TYPE echo")
+        assert gcs.arm().result == M.MAV_RESULT_ACCEPTED
+        assert gcs.takeoff(2.0).result == M.MAV_RESULT_ACCEPTED
+        t_takeoff = gcs.recv("ATTITUDE").time_boot_ms / 1000.0
+        gcs.wait_relative_alt(2.0, tol_m=0.1)
+        gcs.wait_sim_time(t_takeoff + 3.0 + SETTLE_S + HOLD_S)
+        t_land = gcs.recv("ATTITUDE").time_boot_ms / 1000.0
+        assert gcs.land().result == M.MAV_RESULT_ACCEPTED
+        gcs.wait_disarmed(timeout_s=120)
+    finally:
+        gcs.close()
+        run.stop()
+    return truth_log.load(run.truth_path), t_takeoff, t_land, run.log_text()
+
+
+@pytest.mark.parametrize("ctrl_type, name", [(0, "LQR gain table"), (1, "ISMC tanh")])
+def test_take_off_hold_and_land_with_hover_error_below_5_cm(tmp_path, ctrl_type, name):
+    t, t_takeoff, t_land, log = fly_hover(tmp_path, ctrl_type)
+    ts = t["time_s"]
+    i0 = np.searchsorted(ts, t_takeoff)
+    start = np.array([t["n_m"][i0], t["e_m"][i0], t["d_m"][i0]])
+    hold = (ts > t_land - HOLD_S) & (ts < t_land)
+    err = np.stack([t["n_m"][hold] - start[0], t["e_m"][hold] - start[1],
+                    t["d_m"][hold] - (start[2] - 2.0)])
+    rms = float(np.sqrt(np.mean(np.sum(err ** 2, axis=0))))
+    print(f"{name}: hover RMS error {rms * 100:.1f} cm over {HOLD_S:.0f} s")
+    assert rms < 0.05, f"{name}: hover RMS error {rms * 100:.1f} cm"
+    assert t["on_ground"][-1] == 1.0 and abs(t["d_m"][-1]) < 1e-9     # landed
+    assert t["pwm1_us"][-1] == 1000.0                                  # and disarmed
+    assert "Landing detected" in log
