@@ -11,7 +11,7 @@ from .hal.sitl import MonotonicTimer, UdpGcsLink, UdpSimLink
 from .hal.storage import FileStorage, StorageFileMismatch, move_aside
 from .navigation.commander import Commander
 from .command_schedule import CommandSchedule, parse_schedule
-from .scheduler import SchedulerError
+from .scheduler import SchedulerError, Task
 from .vehicle import Vehicle
 
 SIM_PORT, GCS_REMOTE, GCS_LOCAL, API_REMOTE, API_LOCAL = 4560, 14550, 18570, 14540, 14580
@@ -35,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--commands", default="", metavar="T:CMD;...",
                    help="commands at sim times, e.g. '1:arm;1.5:takeoff 2;20:land' (batch runs)")
     p.add_argument("--fault-after-bytes", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--debug-slow-task-us", type=int, default=0, help=argparse.SUPPRESS)
     return p
 
 
@@ -87,11 +88,21 @@ def main(argv=None) -> int:
     estimator = boot.build_estimator(params, model, loop_hz)
     vehicle_ref = []
     commander = Commander(params, lambda sev, text: vehicle_ref[0].notify(sev, text))
+    timer = MonotonicTimer()
+    extra = []
+    if args.debug_slow_task_us > 0:
+        # a deliberately slow 10 Hz task with a 1 ms budget, to show overrun accounting
+        def slow_task(us=args.debug_slow_task_us):
+            end = timer() + us
+            while timer() < end:
+                pass
+        extra.append(Task(slow_task, 10, 1000, priority=9, name="debug_slow"))
     try:
         vehicle = Vehicle(hal, params=params, estimator=estimator,
                           controller=boot.build_controller(params, model, gains),
                           pwm_mapper=boot.build_pwm(params), commander=commander, loop_rate_hz=loop_hz,
-                          timer=MonotonicTimer(), log=lambda t: print(t, file=sys.stderr, flush=True))
+                          timer=timer, log=lambda t: print(t, file=sys.stderr, flush=True),
+                          extra_tasks=extra)
     except (SchedulerError, ValueError) as exc:
         say(f"error: {exc}")
         return 2
@@ -128,8 +139,8 @@ def main(argv=None) -> int:
     bad = dict(sim.stats.counts, **vehicle.services.bad)
     say(f"stopped at t={hal.clock.now_us() / 1e6:.3f} s after {st.tick_count} ticks, "
         f"{st.overruns()} overruns, load {st.load * 100:.0f} %, bad input: {bad or 'none'}")
-    say("task mean/max us: " + ", ".join(f"{name} {ts.mean_us:.0f}/{ts.max_us}"
-                                          for name, ts in st.stats.items()))
+    say("task mean/max us (overruns): " + ", ".join(f"{name} {ts.mean_us:.0f}/{ts.max_us} ({ts.overruns})"
+                                                    for name, ts in st.stats.items()))
     return 0
 
 

@@ -33,7 +33,7 @@ class Outputs:
 
 class Vehicle:
     def __init__(self, hal: Hal, *, params, estimator, controller, pwm_mapper, commander,
-                 loop_rate_hz: int, timer, log=print):
+                 loop_rate_hz: int, timer, log=print, extra_tasks=()):
         self.hal = hal
         self.params = params
         self.estimator = estimator
@@ -48,14 +48,17 @@ class Vehicle:
         self.services = None            # GcsServices, attached by the builder
         self._last_seen_us = {"mag": None, "baro": None, "gps": None}
         self._was_armed = False
+        # budgets [us] for this Python firmware on the reference machine; the sum stays below
+        # the 2500 us tick at 400 Hz so a real-time run without faults shows (almost) no overrun
         self.scheduler = Scheduler(loop_rate_hz, [
-            Task(self.run_estimator, loop_rate_hz, 300, name="estimator"),
-            Task(self.run_commander, loop_rate_hz, 100, name="commander"),
-            Task(self.run_controller, loop_rate_hz, 200, name="controller"),
-            Task(self.run_pwm_out, loop_rate_hz, 50, name="pwm_out"),
-            Task(self.run_gcs, loop_rate_hz, 500, priority=1, name="gcs"),
+            Task(self.run_estimator, loop_rate_hz, 800, name="estimator"),
+            Task(self.run_commander, loop_rate_hz, 200, name="commander"),
+            Task(self.run_controller, loop_rate_hz, 400, name="controller"),
+            Task(self.run_pwm_out, loop_rate_hz, 300, name="pwm_out"),
+            Task(self.run_gcs, loop_rate_hz, 600, priority=1, name="gcs"),
             Task(self.run_battery_monitor, 10, 100, priority=2, name="battery"),
             Task(self.run_param_save, 1, 20_000, priority=3, name="param_save"),
+            *extra_tasks,
         ], timer=timer)
 
     # ------------------------------------------------------------------ fast tasks
