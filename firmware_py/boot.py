@@ -101,8 +101,11 @@ def build_controller(params: ParamStore, model: VehicleModel, gains: list[GainEn
     if params.get("CTRL_TYPE") == 1:
         from .control.ismc import Ismc
         g = params.get
-        return Ismc(model, lam_att=g("ISMC_LAM_ATT"), lam_pos=g("ISMC_LAM_POS"), lam_alt=g("ISMC_LAM_ALT"),
-                    k_att=g("ISMC_K_ATT"), k_pos=g("ISMC_K_POS"), k_alt=g("ISMC_K_ALT"), phi=g("ISMC_PHI"),
+        return Ismc(model, lambda_pos=g("ISMC_LAM_POS"), lambda_alt=g("ISMC_LAM_ALT"),
+                    lambda_att=g("ISMC_LAM_ATT"), lambda_yaw=g("ISMC_LAM_YAW"),
+                    k_pos=g("ISMC_K_POS"), phi_pos=g("ISMC_PHI_POS"), k_alt=g("ISMC_K_ALT"),
+                    phi_alt=g("ISMC_PHI_POS"), k_att=g("ISMC_K_ATT"), phi_att=g("ISMC_PHI"),
+                    k_yaw=g("ISMC_K_YAW"), phi_yaw=g("ISMC_PHI"),
                     switching=("sgn", "sat", "tanh")[g("ISMC_SWITCH")])
     full = [e for e in gains if e.states == "full12"]
     if not full:

@@ -28,7 +28,9 @@ Inner loop (attitude), lambda_att (seed: 5) for roll and pitch, lambda_yaw for y
     tau_x = Ixx v_phi   - (Iyy - Izz) Q R       (eq. 5.90; seed: u2 = tau_x / l)
     tau_y = Iyy v_theta - (Izz - Ixx) R P       (eq. 5.91; seed: u3 = tau_y / l)
     tau_z = Izz v_psi   - (Ixx - Iyy) P Q       (eq. 5.92; seed: u4)
-with v the law above on the Euler-angle errors (yaw error wrapped to [-pi, pi]),
+with v the law above on the Euler-angle errors (yaw error wrapped to [-pi, pi] and
+limited to ``max_yaw_err_rad``, integrated only inside that limit, so a heading step
+turns at about 2 lambda_yaw max_yaw_err),
 Euler rates from the body rates by eq. 3.27, and the small-angle step of seed 000
 eq. 3.27-3.28 (Euler accelerations taken as body angular accelerations). The seed
 puts -k sw(s) outside the I/l factor; here k is inside, in rad/s^2 (k_seed = k I / l).
@@ -71,26 +73,41 @@ class Ismc:
     Gains: ``lambda_*`` [1/s]; ``k_pos``/``k_alt`` [m/s^2] with ``phi_pos``/``phi_alt`` [m/s];
     ``k_att``/``k_yaw`` [rad/s^2] with ``phi_att``/``phi_yaw`` [rad/s]. ``switching`` is
     "sgn", "sat" or "tanh" (seed 000 recommends tanh).
+
+    Defaults: lambda 5 (attitude, yaw) and 0.5 (N, E) are the seed's (L1591); altitude
+    uses 1.0 so a take-off settles in about 6 s rather than 12. The seed gives no k: k_pos
+    = 1 m/s^2 and k_alt = 2 m/s^2 exceed the 0.5 m/s^2 disturbance of sec. 5.2.2 plus
+    drag (k must exceed the disturbance or the integral action is lost: at rest
+    k sw(lambda^2 int(e) / Phi) must carry it); k_att = 5 rad/s^2, k_yaw = 2 rad/s^2.
+    Phi = 0.1 (the seed's only value, fig. 5.44) on attitude and yaw; 0.2 m/s on position
+    and altitude, because with 0.1 the outer gain k / Phi = 10 1/s sits on top of the
+    attitude loop and white estimate noise of 5 cm / 5 cm/s then shakes the tilt by
+    about 8 deg (0.2 leaves it below 1.5 deg, disturbance peak 7.7 cm instead of 3.9).
+    ``desired_rates`` defaults to "zero": on smooth references both modes track alike
+    (3 m circle at 1 m/s: 8.7 cm), but the filtered derivative turns a waypoint step into
+    a rate kick (66 vs 37 deg/s on a 5 m step) and differentiates estimate noise.
     """
 
     def __init__(self, model: VehicleModel, *,
                  lambda_pos: float = 0.5, lambda_alt: float = 1.0,
                  lambda_att: float = 5.0, lambda_yaw: float = 5.0,
-                 k_pos: float = 1.0, phi_pos: float = 0.5,
-                 k_alt: float = 2.0, phi_alt: float = 0.5,
-                 k_att: float = 5.0, phi_att: float = 0.25,
-                 k_yaw: float = 2.0, phi_yaw: float = 0.25,
+                 k_pos: float = 1.0, phi_pos: float = 0.2,
+                 k_alt: float = 2.0, phi_alt: float = 0.2,
+                 k_att: float = 5.0, phi_att: float = 0.1,
+                 k_yaw: float = 2.0, phi_yaw: float = 0.1,
                  switching: str = "tanh",
                  max_tilt_rad: float = 25.0 * DEG,
                  max_pos_err_m: float = 1.0, max_alt_err_m: float = 0.5,
+                 max_yaw_err_rad: float = 5.0 * DEG,
                  pos_int_limit_m_s: float = 2.0, att_int_limit_rad_s: float = 0.2,
-                 desired_rates: str = "filtered", desired_rate_tau_s: float = 0.05,
+                 desired_rates: str = "zero", desired_rate_tau_s: float = 0.05,
                  dt_nominal_s: float = 0.0025, dt_max_s: float = 0.02,
                  armed: bool = False):
         positive = dict(lambda_pos=lambda_pos, lambda_alt=lambda_alt, lambda_att=lambda_att,
                         lambda_yaw=lambda_yaw, phi_pos=phi_pos, phi_alt=phi_alt, phi_att=phi_att,
                         phi_yaw=phi_yaw, max_tilt_rad=max_tilt_rad, max_pos_err_m=max_pos_err_m,
-                        max_alt_err_m=max_alt_err_m, pos_int_limit_m_s=pos_int_limit_m_s,
+                        max_alt_err_m=max_alt_err_m, max_yaw_err_rad=max_yaw_err_rad,
+                        pos_int_limit_m_s=pos_int_limit_m_s,
                         att_int_limit_rad_s=att_int_limit_rad_s,
                         desired_rate_tau_s=desired_rate_tau_s, dt_nominal_s=dt_nominal_s,
                         dt_max_s=dt_max_s)
@@ -100,6 +117,8 @@ class Ismc:
         for name, v in dict(k_pos=k_pos, k_alt=k_alt, k_att=k_att, k_yaw=k_yaw).items():
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {v!r}")
+        if max_yaw_err_rad > math.pi:
+            raise ValueError("max_yaw_err_rad must be at most pi")
         if max_tilt_rad >= 80.0 * DEG:
             raise ValueError("max_tilt_rad must be below 80 deg")
         if desired_rates not in ("filtered", "zero"):
@@ -118,6 +137,7 @@ class Ismc:
         self._tan_tilt = math.tan(max_tilt_rad)
         self.max_pos_err_m = max_pos_err_m
         self.max_alt_err_m = max_alt_err_m
+        self.max_yaw_err_rad = max_yaw_err_rad
         self.pos_int_limit_m_s = pos_int_limit_m_s
         self.att_int_limit_rad_s = att_int_limit_rad_s
         self.desired_rates = desired_rates
@@ -241,15 +261,20 @@ class Ismc:
         cth = math.cos(theta)
         qs_rc = q * sphi + r * cphi
         eul_rate = (p + math.tan(theta) * qs_rc, q * cphi - r * sphi, qs_rc / cth)   # eq. 3.27
-        ea = (phi - phi_d, theta - theta_d, wrap_pi(psi - psi_d))
+        epsi = wrap_pi(psi - psi_d)
+        yaw_free = -self.max_yaw_err_rad <= epsi <= self.max_yaw_err_rad
+        if not yaw_free:
+            epsi = self.max_yaw_err_rad if epsi > 0.0 else -self.max_yaw_err_rad
+        ea = (phi - phi_d, theta - theta_d, epsi)
         dea = (eul_rate[0] - dphi_d, eul_rate[1] - dtheta_d, eul_rate[2] - ref.yaw_rate_rad_s)
         ia = self.int_att
         lim = self.att_int_limit_rad_s
         va = [0.0, 0.0, 0.0]
         s_out = [0.0, 0.0, 0.0]
         for j in range(3):
-            i_j = ia[j] + ea[j] * dt
-            ia[j] = -lim if i_j < -lim else lim if i_j > lim else i_j
+            if j < 2 or yaw_free:
+                i_j = ia[j] + ea[j] * dt
+                ia[j] = -lim if i_j < -lim else lim if i_j > lim else i_j
             lam = self.lam_a[j]
             s = dea[j] + 2.0 * lam * ea[j] + lam * lam * ia[j]
             s_out[j] = s

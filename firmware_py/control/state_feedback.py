@@ -16,7 +16,9 @@ moved to the reference, x_ref = [X_r Y_r Z_r phi_r theta_r psi_r U_r V_r W_r 0 0
   asks for a bounded tilt and a bounded cruise speed instead of saturating every
   motor: with the error clamped at e_c the steady speed is v = e_c K_X / K_U (and
   e_c K_Z / K_W vertically); ``cruise_speeds`` reports both.
-* Yaw error psi - psi_r is wrapped to [-pi, pi].
+* Yaw error psi - psi_r is wrapped to [-pi, pi], then limited to ``max_yaw_err_rad``
+  for the same reason (a 90 deg heading step turns at about
+  max_yaw_err K_psi / K_R rad/s instead of spinning up).
 * Reference acceleration enters as feedforward: roll/pitch references
   phi_r = a_right / g, theta_r = -a_fwd / g (the tilt the hover model needs for
   that acceleration, A(V, phi) = g, A(U, theta) = -g) and a collective voltage
@@ -38,8 +40,9 @@ from ..model import V_MAX, V_MIN, VehicleModel
 from ..storage.gains import GainEntry
 from .common import ControlOutput, all_finite, wrap_pi
 
-DEFAULT_MAX_POS_ERR_M = 1.5
-DEFAULT_MAX_ALT_ERR_M = 0.6
+DEFAULT_MAX_POS_ERR_M = 1.0
+DEFAULT_MAX_ALT_ERR_M = 0.5
+DEFAULT_MAX_YAW_ERR_RAD = math.radians(20.0)
 
 
 class StateFeedback:
@@ -50,12 +53,14 @@ class StateFeedback:
     gains : GainEntry with states "full12", K of shape (4, 12), u_eq of shape (4,).
     model : the firmware's vehicle model (g and the bench fit for the feedforward).
     max_pos_err_m, max_alt_err_m : horizontal / vertical error limits [m] (see module doc).
+    max_yaw_err_rad : yaw error limit [rad].
     armed : initial arming state.
     """
 
     def __init__(self, gains: GainEntry, model: VehicleModel, *,
                  max_pos_err_m: float = DEFAULT_MAX_POS_ERR_M,
-                 max_alt_err_m: float = DEFAULT_MAX_ALT_ERR_M, armed: bool = False):
+                 max_alt_err_m: float = DEFAULT_MAX_ALT_ERR_M,
+                 max_yaw_err_rad: float = DEFAULT_MAX_YAW_ERR_RAD, armed: bool = False):
         K = np.asarray(gains.K, dtype=float)
         u_eq = np.asarray(gains.u_eq, dtype=float).reshape(-1)
         x_eq = np.asarray(gains.x_eq, dtype=float).reshape(-1)
@@ -67,8 +72,8 @@ class StateFeedback:
             raise ValueError("full12 gains are designed about x_eq = 0 in X, Y, Z and psi")
         if not (np.all(np.isfinite(K)) and np.all(np.isfinite(u_eq)) and np.all(np.isfinite(x_eq))):
             raise ValueError("gain entry is not finite")
-        if not (max_pos_err_m > 0.0 and max_alt_err_m > 0.0):
-            raise ValueError("error limits must be positive")
+        if not (max_pos_err_m > 0.0 and max_alt_err_m > 0.0 and 0.0 < max_yaw_err_rad <= math.pi):
+            raise ValueError("error limits must be positive (yaw at most pi)")
         self.gains = gains
         self._K = tuple(tuple(float(k) for k in row) for row in K)
         self._u_eq = tuple(float(v) for v in u_eq)
@@ -78,6 +83,7 @@ class StateFeedback:
         self._ff_down = tuple(-model.mass_kg / (4.0 * model.g * c) for c in model.c_kgf_per_v)
         self.max_pos_err_m = float(max_pos_err_m)
         self.max_alt_err_m = float(max_alt_err_m)
+        self.max_yaw_err_rad = float(max_yaw_err_rad)
         self.armed = armed
         self.fault_count = 0
         self.last_error: tuple[float, ...] = (0.0,) * 12
@@ -112,13 +118,16 @@ class StateFeedback:
             ee *= k
         lim = self.max_alt_err_m
         ed = -lim if ed < -lim else lim if ed > lim else ed
+        epsi = wrap_pi(psi - ref.yaw_rad)
+        lim = self.max_yaw_err_rad
+        epsi = -lim if epsi < -lim else lim if epsi > lim else epsi
         dvn, dve = vn - vrn, ve - vre
         g = self._g
         xe = self._x_eq
         dx = (c * en + s * ee, -s * en + c * ee, ed,
               phi - ((-s * an + c * ae) / g + xe[3]),
               theta - (-(c * an + s * ae) / g + xe[4]),
-              wrap_pi(psi - ref.yaw_rad),
+              epsi,
               c * dvn + s * dve - xe[6], -s * dvn + c * dve - xe[7], vd - vrd - xe[8],
               p - xe[9], q - xe[10], r - ref.yaw_rate_rad_s - xe[11])
         out = []

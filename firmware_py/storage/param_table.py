@@ -66,19 +66,24 @@ TABLE: tuple[Param, ...] = (
     _r("ISMC_LAM_ATT", 20, 5.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, attitude"),
     _r("ISMC_LAM_POS", 21, 0.5, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, horizontal position"),
     _r("ISMC_LAM_ALT", 22, 1.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, altitude"),
-    _r("ISMC_K_ATT", 23, 0.5, 0.0, 50.0, "", "ISMC switching gain, attitude"),
-    _r("ISMC_K_POS", 24, 0.2, 0.0, 50.0, "", "ISMC switching gain, horizontal position"),
-    _r("ISMC_K_ALT", 25, 0.2, 0.0, 50.0, "", "ISMC switching gain, altitude"),
-    _r("ISMC_PHI", 26, 0.1, 1e-3, 10.0, "", "ISMC boundary-layer width (sat and tanh switching)"),
+    _r("ISMC_K_ATT", 23, 5.0, 0.0, 100.0, "rad/s^2", "ISMC switching gain, roll/pitch"),
+    _r("ISMC_K_POS", 24, 1.0, 0.0, 50.0, "m/s^2", "ISMC switching gain, horizontal (above the disturbance)"),
+    _r("ISMC_K_ALT", 25, 2.0, 0.0, 50.0, "m/s^2", "ISMC switching gain, altitude"),
+    _r("ISMC_PHI", 26, 0.1, 1e-3, 10.0, "rad/s", "ISMC boundary-layer width, attitude and yaw (seed 000: 0.1)"),
     _i("ISMC_SWITCH", 27, 2, 0, 2, "", "ISMC switching function: 0 sgn, 1 sat, 2 tanh"),
     # LQR weights by Bryson's rule: Q_ii = 1 / max_i^2, R_jj = 1 / max_j^2.
-    _r("LQR_MAX_POS", 28, 0.5, 0.01, 100.0, "m", "Bryson maximum horizontal position error"),
-    _r("LQR_MAX_ALT", 29, 0.3, 0.01, 100.0, "m", "Bryson maximum altitude error"),
-    _r("LQR_MAX_ANG", 30, 15.0, 0.1, 90.0, "deg", "Bryson maximum roll/pitch error"),
-    _r("LQR_MAX_YAW", 31, 30.0, 0.1, 180.0, "deg", "Bryson maximum yaw error"),
-    _r("LQR_MAX_VEL", 32, 1.0, 0.01, 50.0, "m/s", "Bryson maximum velocity error"),
-    _r("LQR_MAX_RATE", 33, 45.0, 0.1, 1000.0, "deg/s", "Bryson maximum body-rate error"),
-    _r("LQR_MAX_VOLT", 34, 5.0, 0.01, 5.0, "V", "Bryson maximum ESC input deviation"),
+    # Bryson weights Q = diag(1/x_max^2), R = diag(1/u_max^2) with the seed's u_max = 5 V (R = 0.04 I).
+    # This airframe gives 183 rad/s^2 of roll per volt, so maxima that read as physical limits
+    # (0.5 m, 15 deg) put a -1650 rad/s rate pole that a 400 Hz loop cannot sample; these
+    # defaults are the maxima that place the hover poles at X/Y 2 rad/s (zeta 0.9), attitude
+    # 6 rad/s (0.8), altitude and yaw 3 rad/s (control.lqr_design.hover_maxima_for_poles).
+    _r("LQR_MAX_POS", 28, 90.0, 0.01, 10000.0, "m", "Bryson weight: horizontal position"),
+    _r("LQR_MAX_ALT", 29, 8.0, 0.01, 10000.0, "m", "Bryson weight: altitude"),
+    _r("LQR_MAX_ANG", 30, 2000.0, 0.1, 100000.0, "deg", "Bryson weight: roll/pitch"),
+    _r("LQR_MAX_YAW", 31, 200.0, 0.1, 100000.0, "deg", "Bryson weight: yaw"),
+    _r("LQR_MAX_VEL", 32, 150.0, 0.01, 10000.0, "m/s", "Bryson weight: velocity"),
+    _r("LQR_MAX_RATE", 33, 15000.0, 0.1, 1000000.0, "deg/s", "Bryson weight: body rates"),
+    _r("LQR_MAX_VOLT", 34, 5.0, 0.01, 5.0, "V", "Bryson maximum ESC input (seed 001: 5 V, R = 0.04 I)"),
     # Estimator.
     _r("EKF2_GPS_DELAY", 35, 100.0, 0.0, 300.0, "ms", "GPS measurement delay relative to IMU"),
     _r("EKF2_MAG_DECL", 36, -21.9, -180.0, 180.0, "deg", "Magnetic declination (Brasilia: -21.9)"),
@@ -107,8 +112,11 @@ TABLE: tuple[Param, ...] = (
     _r("BAT_CRIT_THR", 58, 0.07, 0.05, 0.25, "norm", "Critical battery: remaining fraction"),
     _i("BAT_N_CELLS", 59, 3, 1, 16, "", "Cells in series per pack"),
     _i("MAV_SYS_ID", 60, 1, 1, 250, "", "MAVLink system id of this vehicle"),
+    _r("ISMC_PHI_POS", 61, 0.2, 1e-3, 10.0, "m/s", "ISMC boundary-layer width, position and altitude"),
+    _r("ISMC_LAM_YAW", 62, 5.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, yaw"),
+    _r("ISMC_K_YAW", 63, 2.0, 0.0, 100.0, "rad/s^2", "ISMC switching gain, yaw"),
 )
-NEXT_KEY = 61
+NEXT_KEY = 64
 RETIRED_KEYS: frozenset[int] = frozenset()
 
 
