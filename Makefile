@@ -20,7 +20,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 demo: $(STAMP)
-	$(PY) -m sitl_plant.demo
+	$(PY) -m gcs_tools.demo
 
 bench: $(STAMP)
 	$(PY) bench/run.py

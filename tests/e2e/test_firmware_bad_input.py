@@ -8,7 +8,7 @@ import time
 from pymavlink.dialects.v20 import common as mavlink
 
 from tests.conftest import free_udp_port
-from tests.e2e.gcs_client import M, GroundStation
+from gcs_tools.ground_station import M, GroundStation
 
 
 class FakePlant:

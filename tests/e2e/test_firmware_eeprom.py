@@ -3,7 +3,7 @@ import subprocess
 import sys
 import time
 
-from tests.e2e.gcs_client import M, GroundStation
+from gcs_tools.ground_station import M, GroundStation
 from tests.e2e.sitl_run import Sitl
 
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from sitl_plant import truth_log
-from tests.e2e.gcs_client import M, GroundStation
+from gcs_tools.ground_station import M, GroundStation
 from tests.e2e.sitl_run import Sitl
 
 HOLD_S = 20.0

@@ -1,4 +1,4 @@
-"""A small pymavlink ground station for e2e tests (listens like QGC: udpin on the GCS port)."""
+"""A small pymavlink ground station (listens like QGC: udpin on the GCS port), used by the demo and tests."""
 from __future__ import annotations
 
 import math
