@@ -17,13 +17,21 @@ seed 001 ch. V (Velosa 2011, sec. 5.5, eq. 5.29 ``Kest = kalmd(sys, Qk, Rk, ts)`
 A sensor that delivers every N loop ticks gets a gain designed with the model discretised at
 its own period (c2d at N T): between its samples the channel only predicts, so the N-step
 transition is exactly the c2d model at N T, and dlqe on it is the steady-state gain of the
-multi-rate filter at that sensor's instants.
+multi-rate filter at that sensor's instants (tested against the per-tick recursion). That is
+exact when one sensor aids a channel; so the down axis is split rather than given two
+overlapping designs: the barometer aids z, and GPS height aids the altitude of z = 0.
+
+After a reset to a GPS fix (the origin being set, or a return after an outage) the filter
+first runs the time-varying Kalman gains from that instant (``startup_gains``: the Riccati
+recursion from the reset covariance, computed once at design time), which end in the
+steady-state dlqe gain; the origin-altitude channel does the same from its first GPS height.
 
 Channels (state orders):
     rate      [P, Q, R]          body rates; rate' = B_att (u - u_eq) + w (seed A4 rows 4-6),
                                  measured by the bias-corrected gyro at the loop rate
     tilt      [angle, bias]      roll and pitch, each: angle' = w_meas - bias, measured by the
-                                 accelerometer's gravity direction at the loop rate
+                                 accelerometer's gravity direction at the loop rate (GPS-aided)
+    tilt_level [angle, bias]     the same without GPS (levelling: kinematic accel. unknown)
     heading   [psi, bias]        same model, measured by the tilt-compensated magnetometer at
                                  the magnetometer rate
     nav_h     [pos, vel, bias]   one per horizontal NED axis: vel' = a_meas - bias, GPS
@@ -31,7 +39,8 @@ Channels (state orders):
     nav_baro  [pos, vel, bias]   down axis, barometric height at the baro rate
     nav_v_gps [pos, vel, bias]   down axis, GPS height and vertical speed (used when the
                                  barometer is silent)
-    baro_off  [offset]           random walk: barometer frame minus GPS frame, at the GPS rate
+    origin_alt [alt]             random walk: altitude of the barometric z = 0 (the NED origin)
+                                 in the GPS frame, measured by GPS height + z at the GPS rate
 """
 from __future__ import annotations
 
@@ -64,6 +73,13 @@ def pressure_altitude_m(p_pa: float) -> float:
     return (ISA_SEA_LEVEL_K / ISA_LAPSE_K_M) * (1.0 - (p_pa / ISA_SEA_LEVEL_PA) ** (1.0 / ISA_EXP))
 
 
+_MAY_BE_NEGATIVE = ("mag_declination_rad",)
+# zero bias walks are allowed (the parameter table allows them): the bias is then a constant,
+# learnt by the start-up gains and no longer moved by the steady-state gain
+_MAY_BE_ZERO = ("motor_time_constant_s", "unaided_velocity_tau_s", "gps_delay_s", "gps_min_fix_type",
+                "accel_bias_walk_m_s2_sqrt_s", "gyro_bias_walk_rad_s_sqrt_s")
+
+
 @dataclass(frozen=True)
 class EstimatorConfig:
     """Noise and timing of the estimator. Standard deviations are per sample unless the unit
@@ -79,12 +95,16 @@ class EstimatorConfig:
     # process noise (random walks)
     accel_bias_walk_m_s2_sqrt_s: float = 0.006     # NED specific-force bias state
     gyro_bias_walk_rad_s_sqrt_s: float = 4e-5      # gyro bias state
-    rate_model_noise_rad_s2_sqrt_s: float = 20.0   # torque-model error on rate' = B (u - u_eq)
+    rate_model_noise_rad_s2_sqrt_s: float = 0.5    # torque-model error on rate' = B (u - u_eq)
     angle_noise_rad_sqrt_s: float = 0.002          # kinematics / rate-estimate error on the angles
-    baro_offset_walk_m_sqrt_s: float = 0.01        # barometer drift against GPS
+    baro_drift_m_sqrt_s: float = 0.01              # barometer drift against GPS height
+    accel_bias_initial_m_s2: float = 0.1           # horizontal bias state at a reset (1 sigma)
     # effective noise of the accelerometer tilt measurement: unmodelled specific force
-    # (drag, vibration, error of the kinematic-acceleration estimate) over g
+    # (drag, vibration, error of the kinematic-acceleration estimate) over g. With GPS the
+    # kinematic acceleration is known and the measurement is good; without it (levelling,
+    # a_kin taken as 0) every manoeuvre is a tilt error of several degrees, so its own gain.
     tilt_noise_rad: float = 0.05
+    tilt_level_noise_rad: float = 0.5
     # timing
     mag_rate_hz: float = 100.0
     baro_rate_hz: float = 50.0
@@ -110,11 +130,13 @@ class EstimatorConfig:
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"EstimatorConfig.{f.name} must be a finite number, got {v!r}")
-            if f.name not in ("mag_declination_rad", "motor_time_constant_s",
-                              "unaided_velocity_tau_s", "gps_min_fix_type") and v <= 0:
+            if f.name in _MAY_BE_NEGATIVE:
+                continue
+            if f.name in _MAY_BE_ZERO:
+                if v < 0:
+                    raise ValueError(f"EstimatorConfig.{f.name} must be >= 0, got {v!r}")
+            elif v <= 0:
                 raise ValueError(f"EstimatorConfig.{f.name} must be positive, got {v!r}")
-            if f.name in ("motor_time_constant_s", "unaided_velocity_tau_s") and v < 0:
-                raise ValueError(f"EstimatorConfig.{f.name} must be >= 0, got {v!r}")
 
 
 class KalmanDesign:
@@ -202,11 +224,14 @@ def _angle_bias_model():
     return A, B
 
 
-def design_tilt(cfg: EstimatorConfig, ts_s: float) -> KalmanDesign:
+def design_tilt(cfg: EstimatorConfig, ts_s: float, levelling: bool = False) -> KalmanDesign:
     A, B = _angle_bias_model()
     Qc = np.diag([cfg.angle_noise_rad_sqrt_s ** 2, cfg.gyro_bias_walk_rad_s_sqrt_s ** 2])
-    return KalmanDesign("tilt [angle bias] / accelerometer", A, B, np.eye(2), [[1.0, 0.0]], Qc,
-                        [[cfg.tilt_noise_rad ** 2]], ts_s)
+    if levelling:
+        return KalmanDesign("tilt [angle bias] / accelerometer, levelling (no GPS)", A, B, np.eye(2),
+                            [[1.0, 0.0]], Qc, [[cfg.tilt_level_noise_rad ** 2]], ts_s)
+    return KalmanDesign("tilt [angle bias] / accelerometer, GPS-aided", A, B, np.eye(2), [[1.0, 0.0]],
+                        Qc, [[cfg.tilt_noise_rad ** 2]], ts_s)
 
 
 def mag_yaw_noise_rad(cfg: EstimatorConfig) -> float:
@@ -253,11 +278,12 @@ def design_nav_baro(cfg: EstimatorConfig, loop_ts_s: float) -> KalmanDesign:
                         _nav_qc(cfg, loop_ts_s), [[baro_height_noise_m(cfg) ** 2]], 1.0 / cfg.baro_rate_hz)
 
 
-def design_baro_offset(cfg: EstimatorConfig, nav_baro: KalmanDesign) -> KalmanDesign:
-    # y = GPS height - filtered baro height: GPS noise plus the baro channel's own error
+def design_origin_alt(cfg: EstimatorConfig, nav_baro: KalmanDesign) -> KalmanDesign:
+    # y = GPS height + barometric z: GPS noise plus the baro channel's own error; the state
+    # walks as the barometer drifts against GPS
     r = cfg.gps_alt_noise_m ** 2 + nav_baro.Pf[0, 0]
-    return KalmanDesign("baro offset / GPS height", [[0.0]], [[0.0]], [[1.0]], [[1.0]],
-                        [[cfg.baro_offset_walk_m_sqrt_s ** 2]], [[r]], 1.0 / cfg.gps_rate_hz)
+    return KalmanDesign("origin altitude / GPS height", [[0.0]], [[0.0]], [[1.0]], [[1.0]],
+                        [[cfg.baro_drift_m_sqrt_s ** 2]], [[r]], 1.0 / cfg.gps_rate_hz)
 
 
 @dataclass
@@ -265,33 +291,72 @@ class EstimatorDesign:
     loop_ts_s: float
     rate: KalmanDesign
     tilt: KalmanDesign
+    tilt_level: KalmanDesign
     heading: KalmanDesign
     nav_h: KalmanDesign
     nav_baro: KalmanDesign
     nav_v_gps: KalmanDesign
-    baro_off: KalmanDesign
+    origin_alt: KalmanDesign
     attitude_A: np.ndarray = field(repr=False)
     attitude_B: np.ndarray = field(repr=False)
     u_eq: np.ndarray = field(repr=False)
+    # start-up gains after the origin is set or the horizontal state is reset to a fix:
+    # the time-varying Kalman gains from that instant, ending with the steady-state M
+    nav_h_startup: list = field(default_factory=list, repr=False)
+    origin_alt_startup: list = field(default_factory=list, repr=False)
 
     def channels(self) -> list[KalmanDesign]:
-        return [self.rate, self.tilt, self.heading, self.nav_h, self.nav_baro, self.nav_v_gps, self.baro_off]
+        return [self.rate, self.tilt, self.tilt_level, self.heading, self.nav_h, self.nav_baro,
+                self.nav_v_gps, self.origin_alt]
+
+
+def startup_gains(d: KalmanDesign, P0, rtol: float = 1e-3, max_steps: int = 3000) -> list[np.ndarray]:
+    """Filter-form gains of the time-varying Kalman filter started with the a-posteriori
+    covariance ``P0`` (e.g. right after a reset to a fix), one per measurement instant of
+    ``d``, until they match the steady-state (dlqe) gain within ``rtol``; the list ends with
+    ``d.M`` itself. The Riccati recursion is data-independent, so this is computed once.
+
+    Why: after a reset the steady-state gain is not the optimal one. With a 0.5 m receiver the
+    steady-state position time constant is 10 s, while averaging the first fixes brings the
+    error down as 1/sqrt(n) in about a second.
+    """
+    P = np.array(P0, dtype=float)
+    n = P.shape[0]
+    out: list[np.ndarray] = []
+    scale = np.abs(d.M).max()
+    for _ in range(max_steps):
+        P = d.Phi @ P @ d.Phi.T + d.Qd
+        M = P @ d.C.T @ np.linalg.inv(d.C @ P @ d.C.T + d.Rd)
+        if np.allclose(M, d.M, rtol=rtol, atol=rtol * scale):
+            break
+        out.append(M)
+        P = (np.eye(n) - M @ d.C) @ P
+    out.append(d.M.copy())
+    return out
 
 
 def design_estimator(model: VehicleModel, cfg: EstimatorConfig, loop_rate_hz: float) -> EstimatorDesign:
     ts = 1.0 / loop_rate_hz
     A, B, u_eq = attitude_model(model)
     nav_baro = design_nav_baro(cfg, ts)
+    nav_h = design_nav_gps(cfg, ts, cfg.gps_pos_noise_m, "nav north/east [pos vel bias] / GPS")
+    origin_alt = design_origin_alt(cfg, nav_baro)
     return EstimatorDesign(
         loop_ts_s=ts,
         rate=design_rate(model, cfg, ts),
         tilt=design_tilt(cfg, ts),
+        tilt_level=design_tilt(cfg, ts, levelling=True),
         heading=design_heading(cfg),
-        nav_h=design_nav_gps(cfg, ts, cfg.gps_pos_noise_m, "nav north/east [pos vel bias] / GPS"),
+        nav_h=nav_h,
         nav_baro=nav_baro,
         nav_v_gps=design_nav_gps(cfg, ts, cfg.gps_alt_noise_m, "nav down [pos vel bias] / GPS"),
-        baro_off=design_baro_offset(cfg, nav_baro),
-        attitude_A=A, attitude_B=B, u_eq=u_eq)
+        origin_alt=origin_alt,
+        attitude_A=A, attitude_B=B, u_eq=u_eq,
+        # reset to a fix: position and velocity carry that fix's noise, the bias is unknown
+        nav_h_startup=startup_gains(nav_h, np.diag([cfg.gps_pos_noise_m ** 2, cfg.gps_vel_noise_m_s ** 2,
+                                                    cfg.accel_bias_initial_m_s2 ** 2])),
+        # the origin altitude starts as one GPS height
+        origin_alt_startup=startup_gains(origin_alt, origin_alt.Rd))
 
 
 def seed_attitude_design(model: VehicleModel, ts_s: float = 0.001, qk: float = 1e-4,

@@ -1,32 +1,48 @@
 """Discrete steady-state Kalman estimator for the 400 Hz loop (seed 001 ch. V, extended).
 
 One call of :meth:`Estimator.update` per main-loop tick. Gains are designed once at
-construction (``design.py``: ``control.c2d`` + ``control.dlqe``, filter form
-``M = P C' (C P C' + R)^-1``); the tick itself is plain float arithmetic.
+construction (``design.py``: ``control.c2d`` + ``control.dlqe``, used in the filter form
+``M = P C' (C P C' + R)^-1``); the tick itself is plain float arithmetic (about 10 us).
 
 Per tick, in data-flow order:
 
 1. rates ``[P Q R]``: predict with the seed's linear model ``rate' = B_att (u - u_eq)``
    (eq. 3.46 / control_spec A4; ``u`` = motor voltages commanded last tick, through a
-   first-order rotor lag and the dead zone) plus the rigid-body coupling of eq. 3.36,
+   first-order rotor lag and the dead zone) plus the rigid-body coupling of eq. 3.36;
    correct with the bias-corrected gyro (gain ``rate.M``).
 2. Euler angles: propagate with the exact Z-Y-X kinematics of eq. 3.36 from the estimated
    rates, so tilted flight is integrated correctly.
 3. navigation, per NED axis ``[pos vel bias]``: predict with the specific force rotated to
-   NED plus gravity (c2d of the axis model at the loop period).
-4. roll, pitch: accelerometer gravity direction ``g_b = f - R' a_kin`` with the estimated
-   kinematic acceleration ``a_kin`` removed (while GPS aids the horizontal channels it is the
-   GPS-aided estimate; without GPS the horizontal part is taken as zero, i.e. levelling),
-   gain ``tilt.M`` on [angle, gyro bias].
-5. yaw: tilt-compensated magnetometer + declination, only when a sample arrived, gain
+   NED plus gravity (the c2d ZOH model of the axis at the loop period).
+4. roll, pitch: the accelerometer's gravity direction ``g_b = f - R' a_kin`` with the
+   estimated kinematic acceleration ``a_kin`` removed (while GPS aids the horizontal channels
+   that is the GPS-aided estimate, gain ``tilt.M``; without GPS its horizontal part is taken
+   as zero, i.e. levelling, with the slower gain ``tilt_level.M``); states [angle, gyro bias].
+5. yaw (when a magnetometer sample arrived): tilt-compensated field + declination, gain
    ``heading.M`` designed at the magnetometer period.
-6. barometer (when a sample arrived): ISA pressure height relative to the first sample,
-   plus the estimated baro offset, on the down channel, gain ``nav_baro.M`` (baro period).
+6. barometer (when a sample arrived): ISA pressure height relative to the start (mean of
+   the samples while settling), gain ``nav_baro.M`` on the down channel (baro period).
 7. GPS (when a fix arrived): the fix describes ``gps_delay_s`` ago, so it is compared with the
-   estimate of that many ticks ago (ring buffer), and the correction is applied to the
-   current state (gains ``nav_h.M`` per horizontal axis; GPS height feeds the baro offset
-   ``baro_off.M``; with the barometer silent, ``nav_v_gps.M`` on the down channel). The first
-   good fix sets the NED origin (flat earth about it, R = 6378137 m).
+   estimate of that many ticks ago (ring buffer of the state minus the corrections applied
+   so far, so that corrections made since then count) and the correction is applied to the
+   current state: gains ``nav_h.M`` per horizontal axis, preceded after a reset by the
+   start-up gains ``nav_h_startup``. GPS height refines the altitude of the origin
+   (``origin_alt.M``) while z stays barometric; with the barometer silent, GPS height and
+   vertical speed correct the down channel (``nav_v_gps.M``). The first good fix sets the
+   NED origin (flat earth about it, R = 6378137 m, ``quadsitl_common.geodesy``): its lat/lon
+   are the fix's, its altitude that of z = 0 (the start).
+
+Tilt and GPS: with GPS the roll/pitch innovation is, in effect, the navigation channel's
+horizontal acceleration error (bias state) seen as a tilt (a tilt error and a horizontal
+accelerometer bias look the same to GPS). Whatever the tilt correction explains is moved out
+of the bias state in the same tick, so the navigation acceleration, and therefore the
+navigation channel's designed (dlqe) dynamics, are not disturbed by the attitude update.
+What remains in roll/pitch is the accelerometer's own horizontal bias over g.
+
+Before the first fix the horizontal position is dead reckoning relative to the start and
+``valid`` speaks for the attitude only; after it, ``valid`` also needs a fix within
+``gps_timeout_s``. Without GPS the horizontal velocity leaks to zero with
+``unaided_velocity_tau_s`` (bounded drift rather than a runaway).
 
 Frames and units: NED earth frame, FRD body frame, SI; Euler angles Z-Y-X.
 """
@@ -63,7 +79,7 @@ class EstimatorStatus:
     bad_samples: int            # IMU samples with non-finite values (skipped)
     gyro_bias_rad_s: tuple[float, float, float]
     accel_bias_ned_m_s2: tuple[float, float, float]
-    baro_offset_m: float
+    origin_alt_correction_m: float   # GPS-learnt change of the origin altitude since it was set
 
 
 class Estimator:
@@ -100,15 +116,19 @@ class Estimator:
         ixx, iyy, izz = model.inertia_kg_m2
         self._gyro_coupling = ((izz - iyy) / ixx, (ixx - izz) / iyy, (iyy - ixx) / izz)
         self._m_tilt = (float(d.tilt.M[0, 0]), float(d.tilt.M[1, 0]))
+        self._m_level = (float(d.tilt_level.M[0, 0]), float(d.tilt_level.M[1, 0]))
         self._m_head = (float(d.heading.M[0, 0]), float(d.heading.M[1, 0]))
         self._m_h = tuple(tuple(float(v) for v in row) for row in d.nav_h.M)         # 3x2
+        self._m_h_startup = tuple(tuple(tuple(float(v) for v in row) for row in M) for M in d.nav_h_startup)
+        self._m_off_startup = tuple(float(M[0, 0]) for M in d.origin_alt_startup)
         self._m_vgps = tuple(tuple(float(v) for v in row) for row in d.nav_v_gps.M)  # 3x2
         self._m_baro = tuple(float(v) for v in d.nav_baro.M[:, 0])                   # 3
-        self._m_off = float(d.baro_off.M[0, 0])
-        # GPS innovation gate: steady innovation covariance (delay ignored) times sigma^2
-        gate = cfg.gps_gate_sigma ** 2
-        self._gate_pos2 = gate * float(d.nav_h.S[0, 0])
-        self._gate_vel2 = gate * float(d.nav_h.S[1, 1])
+        self._m_off = float(d.origin_alt.M[0, 0])
+        # GPS innovation gate: steady innovation covariance times sigma^2; the position part
+        # uses the receiver's own eph when it says it is worse than the configured noise
+        self._gate2 = cfg.gps_gate_sigma ** 2
+        self._p_prior_pos = float(d.nav_h.P[0, 0])
+        self._gate_vel2 = self._gate2 * float(d.nav_h.S[1, 1])
         self._delay_ticks = max(0, round(cfg.gps_delay_s * loop_rate_hz))
         self._gps_timeout_us = round(cfg.gps_timeout_s * 1e6)
         self._baro_timeout_us = round(cfg.baro_timeout_s * 1e6)
@@ -135,7 +155,8 @@ class Estimator:
         self.bn = self.be = self.bd = 0.0
         self.a_kin = (0.0, 0.0, 0.0)                        # estimated kinematic accel, NED
         self._baro_ref_m: float | None = None
-        self.baro_offset_m = 0.0
+        self._baro_ref_n = 0
+        self.origin_alt_correction_m = 0.0
         self._last_baro_us: int | None = None
         self._last_gps_us: int | None = None
         self.origin: tuple[float, float, float] | None = None
@@ -148,6 +169,8 @@ class Estimator:
         self.gps_resets = 0
         self.bad_samples = 0
         self._consecutive_rejects = 0
+        self._h_fixes = 0                       # fixes used since the last horizontal reset
+        self._alt_fixes = 0                     # GPS heights used for the origin altitude
 
     def design_report(self) -> dict:
         """Every channel's design (period, M, L, covariances, poles) as plain lists."""
@@ -162,7 +185,8 @@ class Estimator:
             origin_set=self.origin is not None, gps_rejected=self.gps_rejected,
             gps_resets=self.gps_resets, bad_samples=self.bad_samples,
             gyro_bias_rad_s=(self.bgx, self.bgy, self.bgz),
-            accel_bias_ned_m_s2=(self.bn, self.be, self.bd), baro_offset_m=self.baro_offset_m)
+            accel_bias_ned_m_s2=(self.bn, self.be, self.bd),
+            origin_alt_correction_m=self.origin_alt_correction_m)
 
     def update(self, frame: SensorFrame, u_volts=None) -> StateEstimate:
         """One loop tick: predict with the IMU sample, correct with whatever arrived.
@@ -186,11 +210,13 @@ class Estimator:
         ax, ay, az = imu.accel_frd_m_s2
         gx, gy, gz = imu.gyro_frd_rad_s
         if not math.isfinite(ax + ay + az + gx + gy + gz):
+            # a corrupt IMU sample: skip this tick's prediction (hold), report it
             self.bad_samples += 1
-            est = self._last_estimate or self._make_estimate(t_us)
+            est = self._make_estimate(t_us)
+            self._last_estimate = est
             return est
         if self._aligned_us is None:
-            self._align(ax, ay, az, frame, t_us)
+            self._align(ax, ay, az, t_us)
 
         # ---- 1. rates: seed model prediction, gyro correction
         self._predict_rates(u_volts, dt)
@@ -245,7 +271,7 @@ class Estimator:
         gby = ay - (r12 * kn + r22 * ke + r32 * kd)
         gbz = az - (r13 * kn + r23 * ke + r33 * kd)
         gnorm2 = gbx * gbx + gby * gby + gbz * gbz
-        m_a, m_b = self._m_tilt
+        m_a, m_b = self._m_tilt if h_aided else self._m_level
         if 0.25 * g * g < gnorm2 < 2.25 * g * g:
             e_phi = _wrap(math.atan2(-gby, -gbz) - phi)
             e_theta = math.atan2(gbx, math.sqrt(gby * gby + gbz * gbz)) - theta
@@ -295,16 +321,18 @@ class Estimator:
 
         if not math.isfinite(self.phi + self.theta + self.psi + self.pn + self.pe + self.pd
                              + self.vn + self.ve + self.vd + self.p + self.q + self.r):
-            self.bad_samples += 1          # should never happen; start over rather than fly NaN
+            bad = self.bad_samples + 1     # should never happen; start over rather than fly NaN
             self.reset()
+            self.bad_samples = bad
         est = self._make_estimate(t_us)
         self._last_estimate = est
         return est
 
     # ------------------------------------------------------------------ steps
-    def _align(self, ax: float, ay: float, az: float, frame: SensorFrame, t_us: int) -> None:
-        """Level from the first accelerometer sample (seed eq. 5.31 starts at 0; this starts
-        at the measured tilt), heading from the first magnetometer sample."""
+    def _align(self, ax: float, ay: float, az: float, t_us: int) -> None:
+        """Level from the first accelerometer sample (seed eq. 5.31 starts at 0, level and
+        north; this starts at the measured tilt). The first magnetometer sample sets the
+        heading (``_mag_update``)."""
         if ax * ax + ay * ay + az * az > 1e-6:
             self.phi = math.atan2(-ay, -az)
             self.theta = math.atan2(ax, math.sqrt(ay * ay + az * az))
@@ -368,13 +396,22 @@ class Estimator:
         return psi + m_a * e
 
     def _baro_update(self, p_pa: float, t_us: int) -> None:
+        """Down channel from ISA pressure height relative to the start (z = 0)."""
         h = pressure_altitude_m(p_pa)
-        if self._baro_ref_m is None:
-            self._baro_ref_m = h
-            if self.origin is None:
-                self.pd = 0.0
+        if self._baro_ref_m is None or not self._baro_fresh(t_us):
+            # first sample, or back after a gap: z continues from its current value
+            self._baro_ref_m = h + self.pd
+            self._baro_ref_n = 1
+        elif self._baro_ref_n and not self._attitude_valid(t_us):
+            # still settling at the start (z = 0): its height is the mean of the samples so
+            # far, since one sample would put its own noise into every later z
+            n = self._baro_ref_n + 1
+            self._baro_ref_m += (h - self._baro_ref_m) / n
+            self._baro_ref_n = n
+        else:
+            self._baro_ref_n = 0
         self._last_baro_us = t_us
-        z = -(h - self._baro_ref_m) + self.baro_offset_m
+        z = -(h - self._baro_ref_m)
         e = z - self.pd
         k0, k1, k2 = self._m_baro
         self.pd += k0 * e
@@ -412,7 +449,9 @@ class Estimator:
         n, e, d = geodetic_to_ned(gps.lat_deg, gps.lon_deg, gps.alt_amsl_m, self.origin)
         en, ee = n - pn0, e - pe0
         evn, eve = vel[0] - vn0, vel[1] - ve0
-        if (en * en > self._gate_pos2 or ee * ee > self._gate_pos2
+        sig = max(cfg.gps_pos_noise_m, gps.eph_m)
+        gate_pos2 = self._gate2 * (self._p_prior_pos + sig * sig)
+        if (en * en > gate_pos2 or ee * ee > gate_pos2
                 or evn * evn > self._gate_vel2 or eve * eve > self._gate_vel2):
             self.gps_rejected += 1
             self._consecutive_rejects += 1
@@ -425,17 +464,28 @@ class Estimator:
             return
         self._consecutive_rejects = 0
         self._last_gps_us = t_us
-        (k00, k01), (k10, k11), (k20, k21) = self._m_h
+        # start-up gains since the last reset (time-varying Kalman), then the dlqe gain
+        sched = self._m_h_startup
+        k = self._h_fixes
+        (k00, k01), (k10, k11), (k20, k21) = sched[k if k < len(sched) else -1]
+        self._h_fixes = k + 1
         dpn, dvn, dbn = k00 * en + k01 * evn, k10 * en + k11 * evn, k20 * en + k21 * evn
         dpe, dve, dbe = k00 * ee + k01 * eve, k10 * ee + k11 * eve, k20 * ee + k21 * eve
         self.pn += dpn; self.vn += dvn; self.bn += dbn
         self.pe += dpe; self.ve += dve; self.be += dbe
         c[0] += dpn; c[1] += dpe; c[3] += dvn; c[4] += dve
-        # height: GPS against the baro channel -> baro offset; without a barometer, GPS
-        # height and vertical speed correct the down channel directly
+        # height: with the barometer, z stays barometric (relative to the start) and GPS
+        # height refines the origin's altitude (the datum of z = 0); without it, GPS height
+        # and vertical speed correct the down channel directly
         ed = d - pd0
         if self._baro_fresh(t_us):
-            self.baro_offset_m += self._m_off * ed
+            sched = self._m_off_startup
+            n_alt = self._alt_fixes
+            k = sched[n_alt if n_alt < len(sched) else -1] * ed
+            self._alt_fixes = n_alt + 1
+            lat0, lon0, alt0 = self.origin
+            self.origin = (lat0, lon0, alt0 - k)
+            self.origin_alt_correction_m -= k
         else:
             evd = vel[2] - vd0
             (k00, k01), (k10, k11), (k20, k21) = self._m_vgps
@@ -452,6 +502,7 @@ class Estimator:
         self.pn += dpn; self.pe += dpe; self.vn += dvn; self.ve += dve
         c[0] += dpn; c[1] += dpe; c[3] += dvn; c[4] += dve
         self.bn = self.be = 0.0
+        self._h_fixes = 0                       # start-up gains again
 
     # ------------------------------------------------------------------ output
     def _h_aided(self, t_us: int) -> bool:

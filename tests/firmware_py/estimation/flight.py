@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from firmware_py.messages import BaroSample, GpsSample, ImuSample, MagSample, SensorFrame
 from firmware_py.model import DEFAULT_MODEL, VehicleModel
 from quadsitl_common.geodesy import geodetic_to_ned
@@ -90,6 +92,41 @@ def reference(t_s: float, mission=MISSION):
     return prev.pos_ned_m, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), prev.yaw_rad, 0.0
 
 
+GROUND_S = MISSION[0].t_end_s      # motors off before this (the estimator aligns)
+
+
+def orbit_reference(t_s: float, radius_m: float = 3.5, speed_m_s: float = 4.0,
+                    height_m: float = 2.0):
+    """Take-off, then a circle flown nose-first at up to 4 m/s: a sustained centripetal
+    acceleration of v^2/r = 4.6 m/s^2 (25 deg of bank) with a continuous yaw turn; the
+    accelerometer shows no tilt at all there, only the estimator can."""
+    climb_end, start, spin_up, hold, spin_down = 5.0, 6.0, 10.0, 40.0, 48.0
+    if t_s < climb_end:
+        return reference(t_s)
+
+    def ramp(t0, dur, t):
+        """speed factor, its rate, and its integral (min-jerk 0 -> 1 over dur)."""
+        s_ = min(max((t - t0) / dur, 0.0), 1.0)
+        f, fd, _ = _min_jerk(s_)
+        return f, fd / dur, dur * (2.5 * s_**4 - 3 * s_**5 + s_**6)
+
+    up_f, up_fd, up_int = ramp(start, spin_up - start, t_s)
+    dn_f, dn_fd, dn_int = ramp(hold, spin_down - hold, t_s)
+    v = speed_m_s * (up_f - dn_f)
+    vdot = speed_m_s * (up_fd - dn_fd)
+    # arc length: the integral of the speed profile
+    arc = speed_m_s * (up_int + min(max(t_s - spin_up, 0.0), hold - spin_up)
+                       + min(max(t_s - hold, 0.0), spin_down - hold) - dn_int)
+    ang = arc / radius_m                      # centre at (0, radius): start at the origin heading north
+    c, s_ = math.cos(ang), math.sin(ang)
+    pos = (radius_m * s_, radius_m * (1.0 - c), -height_m)
+    tang = (c, s_, 0.0)
+    norm = (-s_, c, 0.0)                       # towards the centre
+    vel = (v * tang[0], v * tang[1], 0.0)
+    acc = tuple(vdot * tang[i] + v * v / radius_m * norm[i] for i in range(3))
+    return pos, vel, acc, ang, v / radius_m
+
+
 # --------------------------------------------------------------------------- controller
 def _euler_to_dcm(phi, theta, psi):
     sf, cf, st, ct, sp, cp = (math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta),
@@ -118,10 +155,10 @@ class TruthController:
         self.ka, self.kw = att_wn ** 2, 2 * 0.8 * att_wn
         self.int_pos = [0.0, 0.0, 0.0]
 
-    def volts(self, truth, t_s: float, dt_s: float, mission=MISSION) -> tuple[float, ...]:
-        if t_s < mission[0].t_end_s:
+    def volts(self, truth, t_s: float, dt_s: float, ref=reference) -> tuple[float, ...]:
+        if t_s < GROUND_S:
             return (0.0, 0.0, 0.0, 0.0)
-        pr, vr, ar, yaw_r, yaw_rate_r = reference(t_s, mission)
+        pr, vr, ar, yaw_r, yaw_rate_r = ref(t_s)
         p, v = truth.pos_ned_m, truth.vel_ned_m_s
         acc = []
         for i in range(3):
@@ -158,7 +195,7 @@ class TruthController:
 
 
 # --------------------------------------------------------------------------- sensor path
-def frame_from_sample(s: SensorSample, home) -> SensorFrame:
+def frame_from_sample(s: SensorSample) -> SensorFrame:
     """What the firmware's HIL_SENSOR / HIL_GPS handlers produce."""
     imu = ImuSample(s.time_us, s.accel_frd_m_s2, s.gyro_frd_rad_s)
     mag = MagSample(s.time_us, s.mag_frd_gauss) if s.fields_updated & MAG_BITS == MAG_BITS else None
@@ -171,59 +208,127 @@ def frame_from_sample(s: SensorSample, home) -> SensorFrame:
     return SensorFrame(imu, mag, baro, gps)
 
 
+def without(frame: SensorFrame, *names: str) -> SensorFrame:
+    """The frame with the named aiding sensors ("mag", "baro", "gps") absent this tick."""
+    return SensorFrame(frame.imu, None if "mag" in names else frame.mag,
+                       None if "baro" in names else frame.baro, None if "gps" in names else frame.gps)
+
+
 @dataclass
-class Record:
-    t_s: list
-    truth_pos: list
-    truth_vel: list
-    truth_euler: list
-    truth_rates: list
-    est: list                # StateEstimate per tick
-    accel: list
-    mag: list                # (time index, field) of fresh samples
-    airborne: list
+class Flight:
+    """One flight: what the firmware saw (frames, previous-tick voltages) and the truth."""
+    home: tuple[float, float, float]
+    t_s: np.ndarray              # [n]
+    frames: list                 # SensorFrame per tick
+    u_prev: list                 # voltages commanded on the previous tick
+    truth_pos: np.ndarray        # [n, 3] NED from home [m]
+    truth_vel: np.ndarray        # [n, 3] NED [m/s]
+    truth_euler: np.ndarray      # [n, 3] rad
+    truth_rates: np.ndarray      # [n, 3] rad/s FRD
+    airborne: np.ndarray         # [n] bool
+    est: list                    # StateEstimate per tick, if an estimator flew along
 
 
 def fly(estimator=None, *, seed: int = 7, duration_s: float = 60.0, overrides=None,
-        drop_gps_after_s: float | None = None, drop_mag_after_s: float | None = None,
-        drop_baro_after_s: float | None = None, mission=MISSION, on_tick=None) -> Record:
-    """Fly the mission on a noisy plant, feeding ``estimator`` (if given) every tick."""
+        ref=reference, sensor_rate_hz: float = 400.0) -> Flight:
+    """Fly a mission on the noisy plant; feed ``estimator`` (if given) every tick.
+
+    The controller flies on truth, so the trajectory does not depend on the estimator and a
+    recorded flight can be replayed through other estimators (:func:`replay`)."""
     af = airframes.load("savs", overrides or {})
-    plant = Plant(af, seed=seed, sensor_noise=True)
+    plant = Plant(af, seed=seed, sensor_noise=True, sensor_rate_hz=sensor_rate_hz)
     ctrl = TruthController()
-    rec = Record([], [], [], [], [], [], [], [], [])
-    u_prev = (0.0, 0.0, 0.0, 0.0)
     dt = plant.period_us * 1e-6
     n = round(duration_s / dt)
+    t_s, frames, u_list, est = [], [], [], []
+    pos, vel, eul, rates, air = [], [], [], [], []
+    u_prev = (0.0, 0.0, 0.0, 0.0)
     for _ in range(n):
         s = plant.sample()
         t = s.time_us * 1e-6
-        fr = frame_from_sample(s, plant.home)
-        if drop_gps_after_s is not None and t >= drop_gps_after_s:
-            fr = SensorFrame(fr.imu, fr.mag, fr.baro, None)
-        if drop_mag_after_s is not None and t >= drop_mag_after_s:
-            fr = SensorFrame(fr.imu, None, fr.baro, fr.gps)
-        if drop_baro_after_s is not None and t >= drop_baro_after_s:
-            fr = SensorFrame(fr.imu, fr.mag, None, fr.gps)
-        tr = s.truth
+        fr = frame_from_sample(s)
         if estimator is not None:
-            rec.est.append(estimator.update(fr, u_prev))
-        if on_tick is not None:
-            on_tick(s, fr, u_prev)
-        u = ctrl.volts(tr, t, dt, mission)
-        rec.t_s.append(t)
-        rec.truth_pos.append(tr.pos_ned_m)
-        rec.truth_vel.append(tr.vel_ned_m_s)
-        rec.truth_euler.append(tr.euler_rad)
-        rec.truth_rates.append(tr.rates_frd_rad_s)
-        rec.accel.append(s.accel_frd_m_s2)
-        rec.mag.append(fr.mag.field_frd_gauss if fr.mag is not None else None)
-        rec.airborne.append(not tr.on_ground)
+            est.append(estimator.update(fr, u_prev))
+        tr = s.truth
+        t_s.append(t); frames.append(fr); u_list.append(u_prev)
+        pos.append(tr.pos_ned_m); vel.append(tr.vel_ned_m_s); eul.append(tr.euler_rad)
+        rates.append(tr.rates_frd_rad_s); air.append(not tr.on_ground)
+        u = ctrl.volts(tr, t, dt, ref)
         plant.advance([voltage_to_pwm_us(v) for v in u])
         u_prev = u
-    return rec
+    return Flight(tuple(plant.home), np.array(t_s), frames, u_list, np.array(pos), np.array(vel),
+                  np.array(eul), np.array(rates), np.array(air), est)
 
 
-def origin_offset_ned(origin, home) -> tuple[float, float, float]:
-    """NED position of the estimator's origin relative to the plant's home."""
-    return geodetic_to_ned(origin[0], origin[1], origin[2], home)
+def replay(flight: Flight, estimator, sensor_filter=None) -> list:
+    """Feed a recorded flight's frames to ``estimator``; ``sensor_filter(frame, t_s)`` may
+    alter each frame (sensor loss, corrupt samples). Returns the StateEstimates."""
+    out = []
+    for t, fr, u in zip(flight.t_s, flight.frames, flight.u_prev):
+        if sensor_filter is not None:
+            fr = sensor_filter(fr, t)
+        out.append(estimator.update(fr, u))
+    return out
+
+
+# --------------------------------------------------------------------------- scoring
+def wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def raw_angles(flight: Flight, declination_rad: float):
+    """Roll and pitch straight from the accelerometer (gravity direction, no compensation) and
+    yaw from the magnetometer tilt-compensated with those, at the magnetometer samples.
+    Returns (roll [n], pitch [n], mag tick indices [m], yaw [m])."""
+    acc = np.array([fr.imu.accel_frd_m_s2 for fr in flight.frames])
+    roll = np.arctan2(-acc[:, 1], -acc[:, 2])
+    pitch = np.arctan2(acc[:, 0], np.hypot(acc[:, 1], acc[:, 2]))
+    idx = np.array([k for k, fr in enumerate(flight.frames) if fr.mag is not None])
+    m = np.array([flight.frames[k].mag.field_frd_gauss for k in idx])
+    f, th = roll[idx], pitch[idx]
+    hx = m[:, 0] * np.cos(th) + (m[:, 1] * np.sin(f) + m[:, 2] * np.cos(f)) * np.sin(th)
+    hy = m[:, 1] * np.cos(f) - m[:, 2] * np.sin(f)
+    return roll, pitch, idx, wrap(np.arctan2(-hy, hx) + declination_rad)
+
+
+def rms(x, axis=0):
+    return np.sqrt(np.mean(np.square(x), axis=axis))
+
+
+@dataclass
+class Scores:
+    att_rms_rad: np.ndarray          # roll, pitch, yaw
+    raw_att_rms_rad: np.ndarray      # accelerometer roll, pitch; magnetometer yaw
+    att_max_rad: np.ndarray
+    pos_rms_m: np.ndarray            # N, E (absolute, through the estimator's origin), D (from the start)
+    alt_rms_m: float                 # absolute altitude (origin altitude - z) against truth
+    vel_rms_m_s: np.ndarray
+    rate_rms_rad_s: np.ndarray
+
+    def table(self) -> str:
+        d = np.degrees
+        return (f"attitude RMS deg {d(self.att_rms_rad).round(3)} (raw {d(self.raw_att_rms_rad).round(2)}, "
+                f"max {d(self.att_max_rad).round(2)}); pos RMS m {self.pos_rms_m.round(3)}, "
+                f"alt {self.alt_rms_m:.3f}; vel RMS m/s {self.vel_rms_m_s.round(3)}; "
+                f"rates RMS rad/s {self.rate_rms_rad_s.round(4)}")
+
+
+def score(flight: Flight, est: list, declination_rad: float, t_from_s: float = 1.0) -> Scores:
+    """Errors against truth from ``t_from_s`` (after alignment) to the end of the flight."""
+    m = flight.t_s >= t_from_s
+    eul = np.array([e.euler_rad for e in est])
+    pos = np.array([e.pos_ned_m for e in est])
+    vel = np.array([e.vel_ned_m_s for e in est])
+    rates = np.array([e.rates_frd_rad_s for e in est])
+    att_err = wrap(eul - flight.truth_euler)[m]
+    roll, pitch, idx, yaw = raw_angles(flight, declination_rad)
+    keep = flight.t_s[idx] >= t_from_s
+    raw = np.array([rms(wrap(roll - flight.truth_euler[:, 0])[m]),
+                    rms(wrap(pitch - flight.truth_euler[:, 1])[m]),
+                    rms(wrap(yaw - flight.truth_euler[idx, 2])[keep])])
+    origin = est[-1].origin
+    off = np.array(geodetic_to_ned(*origin, flight.home)) if origin is not None else np.zeros(3)
+    abs_err = pos + off - flight.truth_pos
+    pos_rms = np.array([rms(abs_err[m, 0]), rms(abs_err[m, 1]), rms((pos[:, 2] - flight.truth_pos[:, 2])[m])])
+    return Scores(rms(att_err), raw, np.abs(att_err).max(axis=0), pos_rms, float(rms(abs_err[m, 2])),
+                  rms((vel - flight.truth_vel)[m]), rms((rates - flight.truth_rates)[m]))
