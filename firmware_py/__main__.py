@@ -99,7 +99,7 @@ def main(argv=None) -> int:
         extra.append(Task(slow_task, 10, 1000, priority=9, name="debug_slow"))
     try:
         vehicle = Vehicle(hal, params=params, estimator=estimator,
-                          controller=boot.build_controller(params, model, gains),
+                          controller_factory=lambda: boot.build_controller(params, model, gains),
                           pwm_mapper=boot.build_pwm(params), commander=commander, loop_rate_hz=loop_hz,
                           timer=timer, log=lambda t: print(t, file=sys.stderr, flush=True),
                           extra_tasks=extra)

@@ -32,12 +32,14 @@ class Outputs:
 
 
 class Vehicle:
-    def __init__(self, hal: Hal, *, params, estimator, controller, pwm_mapper, commander,
+    def __init__(self, hal: Hal, *, params, estimator, controller_factory, pwm_mapper, commander,
                  loop_rate_hz: int, timer, log=print, extra_tasks=()):
         self.hal = hal
         self.params = params
         self.estimator = estimator
-        self.controller = controller
+        # the controller is rebuilt from the parameters at every arming (CTRL_TYPE, ISMC gains)
+        self.controller_factory = controller_factory
+        self.controller = controller_factory()
         self.pwm_mapper = pwm_mapper
         self.commander = commander
         self.log = log
@@ -78,6 +80,11 @@ class Vehicle:
     def run_controller(self) -> None:
         armed = self.commander.armed
         if armed != self._was_armed:
+            if armed:
+                try:
+                    self.controller = self.controller_factory()
+                except ValueError as exc:      # keep the previous law rather than fly none
+                    self.notify("error", f"controller not rebuilt: {exc}"[:50])
             self.controller.reset()          # integrators start from zero at every arming
             self._was_armed = armed
         self.controller.armed = armed and self.reference is not None

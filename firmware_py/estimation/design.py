@@ -89,15 +89,15 @@ class EstimatorConfig:
     gyro_noise_rad_s: float = 0.004         # gyroscope, at the loop rate
     mag_noise_gauss: float = 0.002          # magnetometer, per axis
     baro_noise_pa: float = 1.2              # static pressure
-    gps_pos_noise_m: float = 0.15           # GPS horizontal position, per axis
-    gps_alt_noise_m: float = 0.3            # GPS height
+    gps_pos_noise_m: float = 0.05           # GPS horizontal position, per axis
+    gps_alt_noise_m: float = 0.1            # GPS height
     gps_vel_noise_m_s: float = 0.05         # GPS velocity, per axis
     # process noise (random walks)
     accel_bias_walk_m_s2_sqrt_s: float = 0.006     # NED specific-force bias state
     gyro_bias_walk_rad_s_sqrt_s: float = 4e-5      # gyro bias state
     rate_model_noise_rad_s2_sqrt_s: float = 0.5    # torque-model error on rate' = B (u - u_eq)
     angle_noise_rad_sqrt_s: float = 0.002          # kinematics / rate-estimate error on the angles
-    baro_drift_m_sqrt_s: float = 0.01              # barometer drift against GPS height
+    baro_drift_m_sqrt_s: float = 0.002             # barometer drift against GPS height
     accel_bias_initial_m_s2: float = 0.1           # horizontal bias state at a reset (1 sigma)
     # effective noise of the accelerometer tilt measurement: unmodelled specific force
     # (drag, vibration, error of the kinematic-acceleration estimate) over g. With GPS the

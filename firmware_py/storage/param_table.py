@@ -91,7 +91,7 @@ TABLE: tuple[Param, ...] = (
     _r("EST_GYR_NOISE", 38, 0.004, 1e-5, 1.0, "rad/s", "Gyro noise (1 sigma)"),
     _r("EST_MAG_NOISE", 39, 0.002, 1e-5, 1.0, "gauss", "Magnetometer noise (1 sigma)"),
     _r("EST_BARO_NOISE", 40, 1.2, 0.01, 100.0, "Pa", "Barometer noise (1 sigma)"),
-    _r("EST_GPS_P_NOISE", 41, 0.15, 0.01, 50.0, "m", "GPS position noise (1 sigma)"),
+    _r("EST_GPS_P_NOISE", 41, 0.05, 0.01, 50.0, "m", "GPS position noise (1 sigma)"),
     _r("EST_GPS_V_NOISE", 42, 0.05, 0.001, 10.0, "m/s", "GPS velocity noise (1 sigma)"),
     _r("EST_ABIAS_PNOISE", 43, 0.006, 0.0, 1.0, "m/s^3", "Accelerometer bias process noise"),
     _r("EST_GBIAS_PNOISE", 44, 4e-5, 0.0, 1.0, "rad/s^2", "Gyro bias process noise"),
