@@ -25,9 +25,10 @@ def main(argv=None) -> int:
     except Exception as exc:   # pymavlink raises several kinds for a bad connection string
         print(f"quadsitl-inspect: error: cannot open {args.master!r}: {exc}", file=sys.stderr)
         return 2
+    is_log = isinstance(conn, mavutil.mavlogfile)     # a .tlog ends; a live link waits
     shown = 0
     while args.count == 0 or shown < args.count:
-        msg = conn.recv_match(type=types, blocking=True, timeout=args.timeout)
+        msg = conn.recv_match(type=types, blocking=not is_log, timeout=args.timeout)
         if msg is None:
             break
         if msg.get_type() == "BAD_DATA":

@@ -54,3 +54,21 @@ def test_mega2560_boots_with_its_own_size_and_a_slower_loop():
     model = boot.vehicle_model(params)
     table = boot.load_gains(eeprom, params, model, said.append)
     assert table and any("stored it" in s for s in said)      # one hover table fits 4 KiB
+
+
+def test_a_loop_rate_that_a_task_rate_does_not_divide_is_refused_at_start_up():
+    import pytest
+    from firmware_py.hal import Hal
+    from firmware_py.hal.sitl import MonotonicTimer
+    from firmware_py.navigation.commander import Commander
+    from firmware_py.scheduler import SchedulerError
+    from firmware_py.vehicle import Vehicle
+    _, eeprom, params, _ = booted()
+    model = boot.vehicle_model(params)
+    gains = boot.default_gain_table(params, model)
+    hal = Hal(clock=None, storage=None, sensors=None, pwm=None, links=[])
+    with pytest.raises(SchedulerError, match="battery: rate 10 Hz does not divide the loop rate 333 Hz"):
+        Vehicle(hal, params=params, estimator=None,
+                controller_factory=lambda: boot.build_controller(params, model, gains),
+                pwm_mapper=boot.build_pwm(params), commander=Commander(params, lambda *a: None),
+                loop_rate_hz=333, timer=MonotonicTimer())
