@@ -2,7 +2,6 @@
 station (arm, take off to 2 m, hold, land), and print a report from the truth log."""
 from __future__ import annotations
 
-import socket
 import sys
 import tempfile
 import time
@@ -16,21 +15,13 @@ from . import sitl
 from .ground_station import M, GroundStation
 
 
-def _free_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
 def fly(workdir: Path, *, height_m: float = 2.0, hold_s: float = 10.0, ctrl_type: int = 0) -> dict:
     truth = workdir / "truth.npz"
     log = open(workdir / "sitl.log", "w")
-    gcs_port = _free_port()
+    gcs_port = sitl.free_udp_port()
     procs = sitl.start(0, speed="max", seed=1, plant_args=["--truth-log", str(truth)],
-                       firmware_args=["--wipe"], workdir=workdir, sim_port=_free_port(), gcs_port=gcs_port,
-                       api_port=_free_port(), stdout=log, stderr=log)
+                       firmware_args=["--wipe"], workdir=workdir, sim_port=sitl.free_udp_port(), gcs_port=gcs_port,
+                       api_port=sitl.free_udp_port(), stdout=log, stderr=log)
     gcs = GroundStation(gcs_port, target_system=1)
     events = []
     t_wall = time.monotonic()

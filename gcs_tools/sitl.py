@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -17,6 +18,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 SIM_PORT, GCS_PORT, API_PORT = 4560, 14550, 14540
+
+
+def free_udp_port() -> int:
+    """A UDP port on loopback that is free right now."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
 
 
 @dataclass

@@ -122,6 +122,21 @@ class LockstepSimulator:
         armed = bool(msg.mode & MAV_MODE_FLAG_SAFETY_ARMED)
         return [1000.0 + 1000.0 * v for v in c], armed
 
+    def _parse(self, data: bytes, addr) -> list:
+        msgs, nbad = parse_datagram(self.mav, data)
+        if nbad:
+            self._bad("malformed datagram", f"{len(data)} bytes from {addr[0]}:{addr[1]}")
+        return msgs
+
+    def _next_sample(self):
+        """Measure, log truth, and stop at --duration (None then)."""
+        sample = self.plant.sample()
+        if self.truth_log is not None:
+            self.truth_log.write(sample.truth)
+        if self.duration_us is not None and sample.time_us >= self.duration_us:
+            return None
+        return sample
+
     # ------------------------------------------------------------------ the loop
     def wait_for_firmware(self) -> None:
         self._say(f"waiting for the firmware on udp {self.sock.getsockname()[0]}:"
@@ -134,9 +149,7 @@ class LockstepSimulator:
                 continue
             except ConnectionResetError:
                 continue
-            msgs, nbad = parse_datagram(self.mav, data)
-            if nbad:
-                self._bad("malformed datagram", f"{len(data)} bytes from {addr[0]}:{addr[1]}")
+            msgs = self._parse(data, addr)
             if msgs:
                 self.peer = addr
                 self._say(f"firmware at {addr[0]}:{addr[1]}; lockstep running")
@@ -161,9 +174,7 @@ class LockstepSimulator:
                 continue
             except (InterruptedError, ConnectionResetError):
                 continue
-            msgs, nbad = parse_datagram(self.mav, data)
-            if nbad:
-                self._bad("malformed datagram", f"{len(data)} bytes from {addr[0]}:{addr[1]}")
+            msgs = self._parse(data, addr)
             if addr != self.peer:
                 if any(m.get_type() == "HEARTBEAT" for m in msgs):
                     self._say(f"firmware moved to {addr[0]}:{addr[1]}")
@@ -181,10 +192,8 @@ class LockstepSimulator:
         wall0 = time.monotonic()
         sim0_us = self.plant.time_us
         while not self.stop_requested:
-            sample = self.plant.sample()
-            if self.truth_log is not None:
-                self.truth_log.write(sample.truth)
-            if self.duration_us is not None and sample.time_us >= self.duration_us:
+            sample = self._next_sample()
+            if sample is None:
                 break
             datagram = self.encode_sample(sample)
             if self.speed is not None:
@@ -211,10 +220,8 @@ class LockstepSimulator:
         sim0_us = self.plant.time_us
         self.sock.settimeout(0.0)
         while not self.stop_requested:
-            sample = self.plant.sample()
-            if self.truth_log is not None:
-                self.truth_log.write(sample.truth)
-            if self.duration_us is not None and sample.time_us >= self.duration_us:
+            sample = self._next_sample()
+            if sample is None:
                 break
             lag = wall0 + (sample.time_us - sim0_us) * 1e-6 / speed - time.monotonic()
             if lag > 0:
@@ -227,9 +234,7 @@ class LockstepSimulator:
                     break
                 except (InterruptedError, ConnectionResetError):
                     continue
-                msgs, nbad = parse_datagram(self.mav, data)
-                if nbad:
-                    self._bad("malformed datagram", f"{len(data)} bytes from {addr[0]}:{addr[1]}")
+                msgs = self._parse(data, addr)
                 for msg in msgs:
                     if msg.get_type() == "HIL_ACTUATOR_CONTROLS":
                         got = self._controls_from(msg, msg.time_usec)
