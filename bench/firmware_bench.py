@@ -31,7 +31,7 @@ def run(pin: bool, sim_s: float = 20.0):
         log.seek(0)
         text = log.read()
     m = re.search(r"done: ([\d.]+) s simulated in ([\d.]+) s wall", text)
-    tasks = re.search(r"task mean/max us: (.*)", text)
+    tasks = re.search(r"task mean/max us \(overruns\): (.*)", text)
     sim, plant_wall = (float(m.group(1)), float(m.group(2))) if m else (0.0, wall)
     return sim / plant_wall, sim * 400 / plant_wall, tasks.group(1) if tasks else "?"
 
@@ -42,7 +42,8 @@ def main() -> None:
         ratio, ticks, tasks = run(pin)
         print(f"  {'one CPU ' if pin else 'two CPUs'}: {ratio:5.1f} x real time, {ticks:6.0f} ticks/s "
               f"({ticks / GOAL_TICKS_S:.2f} x the {GOAL_TICKS_S} ticks/s goal)")
-    print(f"  firmware task cost, mean/max us per run: {tasks}")
+    print(f"  firmware task cost, mean/max us per run (overruns): {tasks}")
+    print("  (pwm_out includes the send that wakes the plant: pinned, the plant runs inside it)")
 
 
 if __name__ == "__main__":
