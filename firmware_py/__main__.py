@@ -9,6 +9,7 @@ from . import boot
 from .hal import Hal
 from .hal.sitl import MonotonicTimer, UdpGcsLink, UdpSimLink
 from .hal.storage import FileStorage, StorageFileMismatch, move_aside
+from .storage.mission_store import dataman_bytes
 from .navigation.commander import Commander
 from .command_schedule import CommandSchedule, parse_schedule
 from .scheduler import SchedulerError, Task
@@ -39,6 +40,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def open_dataman(path: str, wipe: bool, say) -> FileStorage:
+    """The pixhawk's dataman store (PX4 keeps missions on the microSD): a file next to the EEPROM."""
+    if wipe and (moved := move_aside(path)):
+        say(f"--wipe: old mission store kept as {moved}")
+    try:
+        return FileStorage(path, dataman_bytes())
+    except StorageFileMismatch as exc:
+        moved = move_aside(path)
+        say(f"mission store {path} is {exc.actual_bytes} bytes, expected {exc.expected_bytes}: "
+            f"kept aside as {moved}; no mission")
+        return FileStorage(path, dataman_bytes())
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     say = lambda text: print(f"firmware_py: {text}", file=sys.stderr, flush=True)   # noqa: E731
@@ -65,6 +79,8 @@ def main(argv=None) -> int:
             f"kept aside as {moved}; starting on defaults")
         storage = FileStorage(path, board.storage_bytes, fault_after_bytes=args.fault_after_bytes)
     eeprom = boot.mount_storage(storage, board, storage.set_aside, say)
+    # --- mission store: pixhawk keeps missions in <eeprom>.dataman (mega2560: in the EEPROM) ---
+    dataman = None if boot.missions_in_eeprom(eeprom) else open_dataman(f"{path}.dataman", args.wipe, say)
     params = boot.load_params(eeprom, say)
     loop_hz = params.get("SCHED_LOOP_RATE") if not params.is_default("SCHED_LOOP_RATE") \
         else board.default_loop_hz
@@ -108,8 +124,13 @@ def main(argv=None) -> int:
         return 2
     vehicle_ref.append(vehicle)
     from .gcs.services import GcsServices
+    # --- mission protocol (gcs/missions.py) ---
+    missions = boot.build_missions(eeprom, dataman, system_id=sysid, notify=vehicle.notify, say=say)
+    # --- end mission protocol ---
     vehicle.services = GcsServices(links, system_id=sysid, params=params, commander=commander,
-                                   view=vehicle, clock=hal.clock)
+                                   view=vehicle, clock=hal.clock, missions=missions)
+    if missions.load_problem:
+        vehicle.notify("warning", missions.load_problem)
     runner = CommandSchedule(schedule, vehicle)
 
     def stop(signum, frame):

@@ -15,6 +15,7 @@ from .control.state_feedback import StateFeedback
 from .model import VehicleModel
 from .storage.eeprom import AreaTooSmall, Eeprom
 from .storage.gains import GainEntry, GainTableError, load_table, store_table
+from .storage.mission_store import DatamanStore, EepromMissionStore
 from .storage.param_table import TABLE
 from .storage.params import ParamStore
 
@@ -129,3 +130,24 @@ def build_estimator(params: ParamStore, model: VehicleModel, loop_hz: int):
 
 def build_pwm(params: ParamStore) -> PwmMapper:
     return PwmMapper(params.get("PWM_MIN"), params.get("PWM_MAX"), params.get("PWM_DISARMED"))
+
+
+# --- mission store (storage/mission_store.py, gcs/missions.py) ---
+def missions_in_eeprom(eeprom: Eeprom) -> bool:
+    """mega2560: the mission is an EEPROM area; pixhawk: it lives in a dataman store, as in PX4."""
+    return "mission" in eeprom.areas
+
+
+def build_missions(eeprom: Eeprom, dataman_storage, *, system_id: int, notify, say):
+    """The mission service over the board's store (`dataman_storage` unused when the EEPROM has it).
+
+    A corrupt store leaves `load_problem` set (the caller announces it) and no mission.
+    """
+    from .gcs.missions import MissionService
+    store = EepromMissionStore(eeprom) if missions_in_eeprom(eeprom) else \
+        DatamanStore(dataman_storage, eeprom.board)
+    missions = MissionService(store, system_id=system_id, notify=notify)
+    if missions.mission:
+        say(f"mission: {len(missions.mission)} items loaded ({store.capacity} fit the {eeprom.board})")
+    return missions
+# --- end mission store ---

@@ -41,7 +41,7 @@ class LinkState:
 
 class GcsServices:
     def __init__(self, links, *, system_id: int, params, commander, view, clock,
-                 component_id: int = M.MAV_COMP_ID_AUTOPILOT1):
+                 component_id: int = M.MAV_COMP_ID_AUTOPILOT1, missions=None):
         self.sysid, self.compid = system_id, component_id
         self.params = params
         self.commander = commander
@@ -61,6 +61,11 @@ class GcsServices:
             M.MAV_CMD_NAV_TAKEOFF: self._cmd_takeoff,
             M.MAV_CMD_NAV_LAND: lambda p, frame=None: self.commander.land(),
         }
+        # --- mission protocol (gcs/missions.py): MISSION_* handlers ---
+        self.missions = missions                # MissionService or None
+        if missions is not None:
+            self._handlers.update(missions.handlers())
+        # --- end mission protocol ---
 
     # ------------------------------------------------------------------ outgoing
     def statustext(self, severity: int, text: str) -> None:
@@ -91,6 +96,8 @@ class GcsServices:
             sev, text = self._statustext.pop(0)
             self._send_all(lambda mav: mav.statustext_encode(sev, text.encode()))
         self._send_params()
+        if self.missions is not None:           # mission protocol: retries, MISSION_CURRENT 1 Hz
+            self.missions.update(self.links, now)
         for ls in self.links:
             for name, interval in ls.intervals_us.items():
                 due = ls.next_due_us.get(name, 0)

@@ -1,0 +1,433 @@
+"""The MAVLink mission protocol (mavlink.io/en/services/mission.html), as PX4's MavlinkMissionManager.
+
+    upload    GCS MISSION_COUNT(n) -> vehicle MISSION_REQUEST_INT(0) -> GCS MISSION_ITEM_INT(0) -> ...
+              -> MISSION_REQUEST_INT(n-1) -> MISSION_ITEM_INT(n-1) -> vehicle MISSION_ACK(ACCEPTED)
+    download  GCS MISSION_REQUEST_LIST -> vehicle MISSION_COUNT(n); GCS MISSION_REQUEST_INT(i)
+              (or legacy MISSION_REQUEST) -> vehicle MISSION_ITEM_INT(i) ...; GCS MISSION_ACK
+    clear     MISSION_CLEAR_ALL -> MISSION_ACK;  set current  MISSION_SET_CURRENT -> MISSION_CURRENT
+
+The vehicle drives an upload: a request not answered within `RETRY_TIMEOUT_US` of the firmware
+clock (sim time) is sent again, `MAX_TRIES` times in all, then the upload ends with MISSION_ACK
+ERROR. Items are checked as they arrive; the first bad one ends the upload with an ACK code
+that says what is wrong, plus a STATUSTEXT. The mission in force changes only when the last
+item is accepted and stored. Only MAV_MISSION_TYPE_MISSION is kept: fence and rally uploads
+are refused with UNSUPPORTED, their downloads answered with COUNT 0.
+
+Where PX4 is stricter, lossy links win (each deviation is marked "PX4:"): a download answers a
+request for any seq (PX4 aborts on one that is neither the next nor the last), a repeated
+MISSION_COUNT from the uploading client re-sends the current request whatever item the
+upload is at, and stale items arriving after an upload are ignored.
+
+The navigator sees `mission`, `current`, `set_current`, `item_reached`, `mission_state`,
+`mission_mode` and the hooks `on_mission_changed(mission)` and `on_current_set(seq)`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+from quadsitl_common.mavlink_udp import mavlink
+
+from ..storage.mission_store import LoadReport, MissionItem, MissionStoreError, wire_scale
+
+__all__ = ["MissionItem", "MissionService", "check_item"]
+
+M = mavlink
+RETRY_TIMEOUT_US = 250_000            # per request, firmware clock
+MAX_TRIES = 5                         # requests of one item before the upload is given up
+DOWNLOAD_TIMEOUT_US = 5_000_000       # PX4's MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT: client gone
+CURRENT_PERIOD_US = 1_000_000         # MISSION_CURRENT broadcast, 1 Hz
+REACHED_REPEATS = 10                  # PX4 repeats the last MISSION_ITEM_REACHED 10 times at 1 Hz
+UINT16_MAX = 65535
+
+SUPPORTED_COMMANDS = {M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_LOITER_TIME,
+                      M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_TAKEOFF,
+                      M.MAV_CMD_DO_JUMP, M.MAV_CMD_DO_CHANGE_SPEED}
+POSITION_COMMANDS = {M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_LOITER_TIME,
+                     M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_TAKEOFF}
+RELATIVE_ALT_FRAMES = {M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT}
+AMSL_FRAMES = {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT}
+SUPPORTED_FRAMES = RELATIVE_ALT_FRAMES | AMSL_FRAMES | {M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_MISSION}
+# plausibility limits [m]; beyond them an altitude or offset is a unit or sign error, not a plan
+ALT_RELATIVE_M = (-1000.0, 10_000.0)
+ALT_AMSL_M = (-500.0, 10_000.0)       # the Dead Sea shore is at -430 m
+LOCAL_XY_MAX_M = 100_000.0
+LOCAL_DOWN_M = (-10_000.0, 1000.0)    # z is down: 10 km up to 1 km below home
+MISSION_MODE_SUSPENDED = 2            # MISSION_CURRENT.mission_mode: not in a mission mode
+_CURRENT_FIELDS = set(M.MAVLink_mission_current_message.fieldnames)
+
+
+def check_item(frame: int, command: int, params, x: float, y: float, z: float,
+               count: int) -> tuple[int, str]:
+    """(MAV_MISSION_RESULT, reason) for one item; x, y in degrees (global) or metres (local)."""
+    if frame not in SUPPORTED_FRAMES:
+        return M.MAV_MISSION_UNSUPPORTED_FRAME, f"frame {frame} not supported"
+    if command not in SUPPORTED_COMMANDS:
+        return M.MAV_MISSION_UNSUPPORTED, f"command {command} not supported"
+    if command == M.MAV_CMD_DO_JUMP:
+        target = params[0]
+        if not (math.isfinite(target) and target == int(target) and 0 <= target < count):
+            return M.MAV_MISSION_INVALID_PARAM1, f"jump target {target} not in 0..{count - 1}"
+    if command not in POSITION_COMMANDS:
+        return M.MAV_MISSION_ACCEPTED, ""
+    if frame == M.MAV_FRAME_MISSION:
+        return M.MAV_MISSION_UNSUPPORTED_FRAME, f"command {command} needs a position frame"
+    if frame == M.MAV_FRAME_LOCAL_NED:
+        x_ok = y_ok = LOCAL_XY_MAX_M
+        z_lim = LOCAL_DOWN_M
+        names = ("north", "east", "down")
+    else:
+        x_ok, y_ok = 90.0, 180.0
+        z_lim = ALT_RELATIVE_M if frame in RELATIVE_ALT_FRAMES else ALT_AMSL_M
+        names = ("latitude", "longitude", "altitude")
+    if not (math.isfinite(x) and abs(x) <= x_ok):
+        return M.MAV_MISSION_INVALID_PARAM5_X, f"{names[0]} {x:g} outside +-{x_ok:g}"
+    if not (math.isfinite(y) and abs(y) <= y_ok):
+        return M.MAV_MISSION_INVALID_PARAM6_Y, f"{names[1]} {y:g} outside +-{y_ok:g}"
+    if not (math.isfinite(z) and z_lim[0] <= z <= z_lim[1]):
+        return M.MAV_MISSION_INVALID_PARAM7, f"{names[2]} {z:g} m outside {z_lim[0]:g}..{z_lim[1]:g}"
+    return M.MAV_MISSION_ACCEPTED, ""
+
+
+def item_from_message(msg, count: int) -> tuple[MissionItem | None, int, str]:
+    """A MISSION_ITEM_INT (or legacy float MISSION_ITEM) as a checked MissionItem."""
+    is_int = msg.get_type() == "MISSION_ITEM_INT"
+    scale = wire_scale(msg.frame)
+    x, y = (msg.x * scale, msg.y * scale) if is_int else (float(msg.x), float(msg.y))
+    params = (msg.param1, msg.param2, msg.param3, msg.param4)
+    code, reason = check_item(msg.frame, msg.command, params, x, y, msg.z, count)
+    if code != M.MAV_MISSION_ACCEPTED:
+        return None, code, reason
+    if is_int:
+        xw, yw = msg.x, msg.y
+    else:                  # unused coordinates of a non-position command may be NaN: store 0
+        xw, yw = (round(v / scale) if math.isfinite(v) else 0 for v in (x, y))
+    return MissionItem(msg.seq, msg.frame, msg.command, params, xw, yw, msg.z, bool(msg.autocontinue)), \
+        code, ""
+
+
+@dataclass
+class _Transfer:
+    ls: object                        # LinkState of the client (link + codec)
+    ids: tuple[int, int]              # client sysid, compid
+    count: int
+    mission_type: int = M.MAV_MISSION_TYPE_MISSION
+    next_seq: int = 0                 # upload: the item we wait for
+    items: list = field(default_factory=list)
+    snapshot: tuple = ()              # download: the mission as it was at MISSION_REQUEST_LIST
+    current_seq: int = 0
+    tries: int = 0
+    last_us: int = 0                  # upload: last request sent; download: last request received
+
+
+class MissionService:
+    """Mission upload/download/clear/set-current on the GCS links, backed by a mission store.
+
+    Time is the `now` [us] GcsServices passes in from the HAL clock (sim time in lockstep).
+
+    Parameters
+    ----------
+    store : EepromMissionStore or DatamanStore
+        Has `board`, `capacity` (items), `load()` and `save(items)`.
+    system_id, component_id : int
+        Ours; messages for other targets are ignored.
+    notify : callable(severity, text)
+        STATUSTEXT to the ground (e.g. `Vehicle.notify`).
+    """
+
+    def __init__(self, store, *, system_id: int, component_id: int = M.MAV_COMP_ID_AUTOPILOT1,
+                 notify: Callable[[int, str], None] = lambda severity, text: None) -> None:
+        self.store = store
+        self.sysid, self.compid = system_id, component_id
+        self.notify = notify
+        self.on_mission_changed: Callable[[tuple[MissionItem, ...]], None] | None = None
+        self.on_current_set: Callable[[int], None] | None = None    # the GCS chose a new current item
+        self.mission_state = M.MISSION_STATE_NOT_STARTED             # the navigator keeps these two
+        self.mission_mode = MISSION_MODE_SUSPENDED
+        self._upload: _Transfer | None = None
+        self._download: _Transfer | None = None
+        self._last_upload: _Transfer | None = None
+        self._current = 0
+        self._reached: int | None = None
+        self._reached_left = 0
+        self._announce = True             # send MISSION_CURRENT (and ITEM_REACHED) at the next update
+        self._next_current_us = 0
+        self.load_report, self.load_problem = self._load()
+
+    # ------------------------------------------------------------------ navigator API
+    @property
+    def mission(self) -> tuple[MissionItem, ...]:
+        return self._mission
+
+    @property
+    def current(self) -> int:
+        return self._current
+
+    def set_current(self, seq: int) -> bool:
+        """Make item `seq` current; False (nothing changed) if there is no such item."""
+        if not 0 <= seq < len(self._mission):
+            return False
+        if seq != self._current:
+            self._current = seq
+            self._announce = True
+        return True
+
+    def item_reached(self, seq: int) -> None:
+        """Announce MISSION_ITEM_REACHED(seq) now and with the next ten MISSION_CURRENTs."""
+        self._reached, self._reached_left = seq, REACHED_REPEATS + 1
+        self._announce = True
+
+    def handlers(self) -> dict[str, Callable]:
+        """MAVLink message name -> handler(link_state, msg, now_us), for GcsServices."""
+        return {"MISSION_COUNT": self.handle_mission_count,
+                "MISSION_ITEM_INT": self.handle_mission_item,
+                "MISSION_ITEM": self.handle_mission_item,
+                "MISSION_REQUEST_LIST": self.handle_mission_request_list,
+                "MISSION_REQUEST_INT": self.handle_mission_request,
+                "MISSION_REQUEST": self.handle_mission_request,
+                "MISSION_ACK": self.handle_mission_ack,
+                "MISSION_CLEAR_ALL": self.handle_mission_clear_all,
+                "MISSION_SET_CURRENT": self.handle_mission_set_current}
+
+    # ------------------------------------------------------------------ every tick
+    def update(self, links, now: int) -> None:
+        """Retries and timeouts of a transfer; MISSION_CURRENT at 1 Hz and on change."""
+        up = self._upload
+        if up is not None and now - up.last_us >= RETRY_TIMEOUT_US:
+            if up.tries >= MAX_TRIES:
+                self._upload = None
+                self._ack(up.ls, up.ids, M.MAV_MISSION_ERROR, up.mission_type)
+                self.notify(M.MAV_SEVERITY_WARNING, f"Mission upload timed out at item {up.next_seq}; "
+                                                    f"old mission kept")
+            else:
+                self._request(up, now)
+        dl = self._download
+        if dl is not None and now - dl.last_us >= DOWNLOAD_TIMEOUT_US:
+            self._download = None             # the client went away (it drives a download)
+        if self._announce or now >= self._next_current_us:
+            self._announce = False
+            self._next_current_us = now + CURRENT_PERIOD_US
+            for ls in links:
+                ls.link.send(self._mission_current(ls.mav).pack(ls.mav))
+                if self._reached is not None and self._reached_left > 0:
+                    ls.link.send(ls.mav.mission_item_reached_encode(self._reached).pack(ls.mav))
+            self._reached_left = max(0, self._reached_left - 1)
+
+    # ------------------------------------------------------------------ handlers
+    def handle_mission_count(self, ls, msg, now: int) -> None:
+        if not self._for_us(msg):
+            return
+        ids = _ids(msg)
+        up = self._upload
+        if up is not None:
+            if not self._same(up, ls, ids):
+                self._busy(ls, ids, msg.mission_type, "upload")
+                return
+            if (msg.count, msg.mission_type) == (up.count, up.mission_type):
+                up.tries = 0                  # our request was lost, or the COUNT was repeated
+                self._request(up, now)
+                return
+            self._upload = None               # the client started over with another mission
+        dl = self._download
+        if dl is not None and not self._same(dl, ls, ids):
+            self._busy(ls, ids, msg.mission_type, "download")
+            return
+        self._download = None
+        if msg.mission_type != M.MAV_MISSION_TYPE_MISSION:
+            # nothing stored but missions: an empty fence/rally plan is what we have, any other is refused
+            if msg.count:
+                self.notify(M.MAV_SEVERITY_WARNING, f"Mission type {msg.mission_type} not supported "
+                                                    f"(no fence or rally points)")
+            self._ack(ls, ids, M.MAV_MISSION_UNSUPPORTED if msg.count else M.MAV_MISSION_ACCEPTED,
+                      msg.mission_type)
+            return
+        if msg.count > self.store.capacity:
+            self.notify(M.MAV_SEVERITY_WARNING, f"Mission rejected: {msg.count} items, the "
+                                                f"{self.store.board} holds {self.store.capacity}")
+            self._ack(ls, ids, M.MAV_MISSION_NO_SPACE)
+            return
+        if msg.count == 0:
+            self._ack(ls, ids, M.MAV_MISSION_ACCEPTED if self._replace([], 0) else M.MAV_MISSION_ERROR)
+            return
+        self._upload = _Transfer(ls, ids, msg.count)
+        self._request(self._upload, now)
+
+    def handle_mission_item(self, ls, msg, now: int) -> None:
+        """MISSION_ITEM_INT, or a legacy MISSION_ITEM (float x/y) from an older client."""
+        if not self._for_us(msg):
+            return
+        ids, up = _ids(msg), self._upload
+        if up is None or not self._same(up, ls, ids):
+            last = self._last_upload
+            if up is None and last is not None and self._same(last, ls, ids) and msg.seq < last.count:
+                if msg.seq == last.count - 1:    # our final ACK was lost: say it again
+                    self._ack(ls, ids, M.MAV_MISSION_ACCEPTED)
+                return                           # PX4: ERROR; a stale duplicate is harmless here
+            self._ack(ls, ids, M.MAV_MISSION_ERROR, msg.mission_type)
+            if up is None:
+                self.notify(M.MAV_SEVERITY_WARNING, "Mission item ignored: no upload in progress")
+            return
+        if msg.mission_type != up.mission_type:
+            return self._abort(up, M.MAV_MISSION_ERROR, f"item {msg.seq} of mission type {msg.mission_type}")
+        if msg.seq >= up.count:
+            return self._abort(up, M.MAV_MISSION_INVALID_SEQUENCE,
+                               f"item {msg.seq} beyond the announced {up.count}")
+        if msg.seq < up.next_seq:
+            return                               # a duplicate of an item we have
+        if msg.seq > up.next_seq:
+            self._request(up, now)               # out of sequence: ask again for the one we need
+            return
+        item, code, reason = item_from_message(msg, up.count)
+        if item is None:
+            return self._abort(up, code, f"item {msg.seq} {reason}")
+        up.items.append(item)
+        if msg.current:
+            up.current_seq = msg.seq
+        up.next_seq += 1
+        up.tries = 0
+        if up.next_seq < up.count:
+            self._request(up, now)
+            return
+        self._upload, self._last_upload = None, up
+        ok = self._replace(up.items, up.current_seq)
+        self._ack(ls, ids, M.MAV_MISSION_ACCEPTED if ok else M.MAV_MISSION_ERROR)
+
+    def handle_mission_request_list(self, ls, msg, now: int) -> None:
+        if not self._for_us(msg):
+            return
+        ids = _ids(msg)
+        if msg.mission_type != M.MAV_MISSION_TYPE_MISSION:
+            ls.link.send(ls.mav.mission_count_encode(*ids, 0, msg.mission_type).pack(ls.mav))
+            return
+        other_download = self._download is not None and not self._same(self._download, ls, ids)
+        if self._upload is not None or other_download:
+            self.notify(M.MAV_SEVERITY_INFO, "Mission download request ignored, transfer active")
+            return
+        self._download = _Transfer(ls, ids, len(self._mission), snapshot=self._mission, last_us=now) \
+            if self._mission else None
+        ls.link.send(ls.mav.mission_count_encode(*ids, len(self._mission)).pack(ls.mav))
+
+    def handle_mission_request(self, ls, msg, now: int) -> None:
+        """MISSION_REQUEST_INT, or legacy MISSION_REQUEST: both answered with MISSION_ITEM_INT."""
+        if not self._for_us(msg):
+            return
+        ids, dl = _ids(msg), self._download
+        if dl is None or not self._same(dl, ls, ids) or msg.mission_type != dl.mission_type:
+            return                      # no download from this client: ignored, as PX4 does
+        if msg.seq >= dl.count:
+            self._download = None
+            self._ack(ls, ids, M.MAV_MISSION_INVALID_SEQUENCE)
+            return
+        dl.last_us = now
+        it = dl.snapshot[msg.seq]
+        ls.link.send(ls.mav.mission_item_int_encode(
+            *ids, it.seq, it.frame, it.command, int(it.seq == self._current), int(it.autocontinue),
+            *it.params, it.x_wire, it.y_wire, it.z).pack(ls.mav))
+
+    def handle_mission_ack(self, ls, msg, now: int) -> None:
+        if not self._for_us(msg):
+            return
+        ids = _ids(msg)
+        if self._download is not None and self._same(self._download, ls, ids):
+            self._download = None       # download finished (or given up by the client)
+        elif self._upload is not None and self._same(self._upload, ls, ids) \
+                and msg.type == M.MAV_MISSION_OPERATION_CANCELLED:
+            self._upload = None
+            self.notify(M.MAV_SEVERITY_INFO, "Mission upload cancelled; old mission kept")
+
+    def handle_mission_clear_all(self, ls, msg, now: int) -> None:
+        if not self._for_us(msg):
+            return
+        ids = _ids(msg)
+        for t, what in ((self._upload, "upload"), (self._download, "download")):
+            if t is not None and not self._same(t, ls, ids):
+                self._busy(ls, ids, msg.mission_type, what)
+                return
+        self._upload = self._download = None
+        ok = True
+        if msg.mission_type in (M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_ALL):
+            ok = self._replace([], 0)
+        self._ack(ls, ids, M.MAV_MISSION_ACCEPTED if ok else M.MAV_MISSION_ERROR, msg.mission_type)
+
+    def handle_mission_set_current(self, ls, msg, now: int) -> None:
+        if not self._for_us(msg):
+            return
+        if self.set_current(msg.seq):
+            if self.on_current_set is not None:
+                self.on_current_set(msg.seq)
+        else:
+            self.notify(M.MAV_SEVERITY_WARNING, f"Mission item {msg.seq} not in list "
+                                                f"({len(self._mission)} items)")
+        self._announce = True           # MISSION_CURRENT answers, changed or not
+
+    # ------------------------------------------------------------------ internals
+    def _load(self) -> tuple[LoadReport, str]:
+        report = self.store.load()
+        items, problem = report.items, ""
+        for it in items:
+            code, reason = check_item(it.frame, it.command, it.params, it.x, it.y, it.z, len(items))
+            if code != M.MAV_MISSION_ACCEPTED:
+                items, problem = (), f"Stored mission refused: item {it.seq} {reason}; no mission"
+                break
+        if report.status == "corrupt":
+            problem = f"Stored mission corrupt ({report.detail}); no mission"
+        elif report.status == "recovered" and not problem:
+            problem = f"Stored mission: newest copy damaged, previous mission of {len(items)} items used"
+        self._mission = tuple(items)
+        return report, problem
+
+    def _replace(self, items, current_seq: int) -> bool:
+        """Store `items` and make them the mission; False (old mission kept) if storing fails."""
+        try:
+            self.store.save(items)
+        except MissionStoreError as exc:
+            self.notify(M.MAV_SEVERITY_ERROR, f"Mission not stored: {exc}; old mission kept")
+            return False
+        self._mission = tuple(items)
+        self._current = current_seq if current_seq < len(items) else 0
+        self._reached, self._reached_left = None, 0
+        self.mission_state = M.MISSION_STATE_NOT_STARTED
+        self._announce = True
+        if self.on_mission_changed is not None:
+            self.on_mission_changed(self._mission)
+        return True
+
+    def _request(self, up: _Transfer, now: int) -> None:
+        up.tries += 1
+        up.last_us = now
+        up.ls.link.send(up.ls.mav.mission_request_int_encode(*up.ids, up.next_seq, up.mission_type)
+                        .pack(up.ls.mav))
+
+    def _abort(self, up: _Transfer, code: int, reason: str) -> None:
+        self._upload = None
+        self._ack(up.ls, up.ids, code, up.mission_type)
+        self.notify(M.MAV_SEVERITY_WARNING, f"Mission rejected: {reason}")
+
+    def _ack(self, ls, ids, code: int, mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> None:
+        ls.link.send(ls.mav.mission_ack_encode(*ids, code, mission_type).pack(ls.mav))
+
+    def _busy(self, ls, ids, mission_type: int, what: str) -> None:
+        self.notify(M.MAV_SEVERITY_WARNING, f"Mission {what} by another client in progress")
+        self._ack(ls, ids, M.MAV_MISSION_ERROR, mission_type)
+
+    def _mission_current(self, mav):
+        n = len(self._mission)
+        fields = {"total": n if n else UINT16_MAX,            # PX4: UINT16_MAX when there is none
+                  "mission_state": self.mission_state if n else M.MISSION_STATE_NO_MISSION,
+                  "mission_mode": self.mission_mode}
+        return mav.mission_current_encode(self._current, **{k: v for k, v in fields.items()
+                                                             if k in _CURRENT_FIELDS})
+
+    def _for_us(self, msg) -> bool:
+        # PX4's CHECK_SYSID_COMPID_MISSION, also taking broadcasts (0)
+        return msg.target_system in (0, self.sysid) and \
+            msg.target_component in (0, self.compid, M.MAV_COMP_ID_MISSIONPLANNER)
+
+    @staticmethod
+    def _same(t: _Transfer, ls, ids) -> bool:
+        return t.ls is ls and t.ids == ids
+
+
+def _ids(msg) -> tuple[int, int]:
+    return msg.get_srcSystem(), msg.get_srcComponent()

@@ -1,0 +1,456 @@
+"""The mission protocol, driven through GcsServices with pymavlink messages, a fake link and a fake clock."""
+import math
+
+import pytest
+
+from firmware_py.gcs.missions import MAX_TRIES, RETRY_TIMEOUT_US, MissionService
+from firmware_py.gcs.services import GcsServices
+from firmware_py.hal.storage import MemoryStorage
+from firmware_py.storage.eeprom import BOARDS, Eeprom
+from firmware_py.storage.mission_store import DatamanStore, EepromMissionStore, dataman_bytes
+from quadsitl_common.mavlink_udp import mavlink as M, new_codec, parse_datagram
+
+TICK_US = 2500                                   # one 400 Hz firmware tick
+LAT, LON = -15.7939, -47.8828
+
+
+class FakeLink:
+    name = "gcs"
+
+    def __init__(self):
+        self.inbox, self.sent = [], []
+
+    def send(self, data):
+        self.sent.append(data)
+
+    def receive(self):
+        out, self.inbox = self.inbox, []
+        return out
+
+
+class FakeClock:
+    def __init__(self):
+        self.t_us = 0
+
+    def now_us(self):
+        return self.t_us
+
+
+class Vehicle:
+    """A MissionService inside GcsServices (as the firmware builds it) and a client codec."""
+
+    def __init__(self, store=None):
+        self.storage = MemoryStorage(dataman_bytes(50))
+        self.store = store or DatamanStore(self.storage, capacity=50)
+        self.clock, self.link, self.texts = FakeClock(), FakeLink(), []
+        self.missions = MissionService(self.store, system_id=1, notify=lambda sev, text: self.texts.append(text))
+        self.gcs = GcsServices([self.link], system_id=1, params=None, commander=None, view=None,
+                               clock=self.clock, missions=self.missions)
+        self.gcs.links[0].intervals_us = {}      # no telemetry streams in these tests
+        self.client = new_codec(255, 190)
+        self.rx = new_codec(255, 190)
+        self.tick()                              # the boot-time MISSION_CURRENT
+
+    def send(self, msg, codec=None):
+        self.link.inbox.append(msg.pack(codec or self.client))
+
+    def tick(self, dt_us=TICK_US, keep=("MISSION_CURRENT", "STATUSTEXT")):
+        """Advance the clock one step, run the services; the mission replies (not `keep` types)."""
+        self.clock.t_us += dt_us
+        self.link.sent.clear()
+        self.gcs.update()
+        out = [m for d in self.link.sent for m in parse_datagram(self.rx, d)[0]]
+        self.all = out
+        return [m for m in out if m.get_type() not in keep]
+
+    def exchange(self, msg):
+        self.send(msg)
+        return self.tick()
+
+    def upload(self, items, mission_type=M.MAV_MISSION_TYPE_MISSION):
+        """A well-behaved client: answer every request, return the final MISSION_ACK."""
+        out = self.exchange(self.client.mission_count_encode(1, 1, len(items), mission_type))
+        for _ in range(10 * len(items) + 10):
+            for m in out:
+                if m.get_type() == "MISSION_ACK":
+                    return m
+                if m.get_type() == "MISSION_REQUEST_INT":
+                    self.send(items[m.seq])
+            out = self.tick()
+        raise AssertionError("upload never ended")
+
+    def download(self):
+        out = self.exchange(self.client.mission_request_list_encode(1, 1))
+        count = one(out, "MISSION_COUNT").count
+        items = []
+        for seq in range(count):
+            items.append(one(self.exchange(self.client.mission_request_int_encode(1, 1, seq)),
+                             "MISSION_ITEM_INT"))
+        self.exchange(self.client.mission_ack_encode(1, 1, M.MAV_MISSION_ACCEPTED))
+        return items
+
+
+def one(msgs, kind):
+    found = [m for m in msgs if m.get_type() == kind]
+    assert len(found) == 1, f"expected one {kind}, got {[m.get_type() for m in msgs]}"
+    return found[0]
+
+
+def wp(codec, seq, lat=LAT, lon=LON, alt=10.0, command=M.MAV_CMD_NAV_WAYPOINT,
+       frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, params=(0.0, 2.0, 0.0, math.nan), current=0):
+    return codec.mission_item_int_encode(1, 1, seq, frame, command, current, 1, *params,
+                                         round(lat * 1e7), round(lon * 1e7), alt)
+
+
+def plan(v, n=5):
+    """Takeoff, waypoints, a jump back, a speed change, RTL: the commands we support."""
+    c = v.client
+    items = [wp(c, 0, alt=5.0, command=M.MAV_CMD_NAV_TAKEOFF, params=(0, 0, 0, math.nan))]
+    items += [wp(c, i, lat=LAT + 1e-4 * i, alt=5.0 + i) for i in range(1, n - 2)]
+    items.append(c.mission_item_int_encode(1, 1, n - 2, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED,
+                                           0, 1, 1, 3.0, -1, 0, 0, 0, 0))
+    items.append(c.mission_item_int_encode(1, 1, n - 1, M.MAV_FRAME_MISSION,
+                                           M.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0, 1, 0, 0, 0, 0, 0, 0, 0))
+    return items
+
+
+def fields(m):
+    return (m.seq, m.frame, m.command, m.autocontinue, m.x, m.y,
+            *(round(v, 6) if math.isfinite(v) else "nan" for v in (m.param1, m.param2, m.param3,
+                                                                     m.param4, m.z)))
+
+
+# ---------------------------------------------------------------------------- upload / download
+def test_an_uploaded_mission_downloads_identical_and_reaches_the_navigator():
+    v = Vehicle()
+    changed = []
+    v.missions.on_mission_changed = changed.append
+    items = plan(v, 6)
+    ack = v.upload(items)
+    assert ack.type == M.MAV_MISSION_ACCEPTED and ack.target_system == 255
+    assert [fields(m) for m in v.download()] == [fields(m) for m in items]
+    mission = v.missions.mission
+    assert changed == [mission] and len(mission) == 6
+    assert mission[2].x == pytest.approx(LAT + 2e-4) and mission[2].y == pytest.approx(LON)
+    assert mission[2].z == 7.0 and mission[2].params[1] == 2.0 and math.isnan(mission[2].params[3])
+    assert mission[4].command == M.MAV_CMD_DO_CHANGE_SPEED and mission[4].params[1] == 3.0
+
+
+def test_the_mission_survives_a_reboot_of_the_store():
+    v = Vehicle()
+    v.upload(plan(v))
+    rebooted = Vehicle(DatamanStore(v.storage.reboot(), capacity=50))
+    assert [fields(m) for m in rebooted.download()] == [fields(m) for m in plan(v)]
+
+
+def test_a_legacy_mission_request_is_answered_with_mission_item_int():
+    v = Vehicle()
+    v.upload(plan(v))
+    v.exchange(v.client.mission_request_list_encode(1, 1))
+    item = one(v.exchange(v.client.mission_request_encode(1, 1, 1)), "MISSION_ITEM_INT")
+    assert item.seq == 1 and item.x == round((LAT + 1e-4) * 1e7)
+
+
+def test_a_legacy_float_mission_item_is_accepted_and_stored_as_degE7():
+    v = Vehicle()
+    c = v.client
+    item = c.mission_item_encode(1, 1, 0, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_CMD_NAV_WAYPOINT, 0, 1,
+                                 0, 0, 0, 0, LAT, LON, 12.0)
+    assert v.upload([item]).type == M.MAV_MISSION_ACCEPTED
+    assert v.missions.mission[0].x == pytest.approx(LAT, abs=1e-6)      # float32 on the wire
+
+
+def test_a_count_of_zero_clears_the_mission():
+    v = Vehicle()
+    v.upload(plan(v))
+    assert v.upload([]).type == M.MAV_MISSION_ACCEPTED
+    assert v.missions.mission == () and v.download() == []
+
+
+# ---------------------------------------------------------------------------- lossy links
+def test_an_unanswered_request_is_repeated_every_250_ms_five_times_then_error_and_the_old_mission_kept():
+    v = Vehicle()
+    v.upload(plan(v))
+    old = v.missions.mission
+    first = one(v.exchange(v.client.mission_count_encode(1, 1, 3)), "MISSION_REQUEST_INT")
+    assert first.seq == 0
+    times = [v.clock.t_us]
+    while True:
+        out = v.tick()
+        if out:
+            times.append(v.clock.t_us)
+            if out[0].get_type() == "MISSION_ACK":
+                break
+            assert one(out, "MISSION_REQUEST_INT").seq == 0
+    assert out[0].type == M.MAV_MISSION_ERROR
+    assert len(times) == MAX_TRIES + 1                 # five requests, then the ACK
+    gaps = [b - a for a, b in zip(times, times[1:])]
+    assert all(RETRY_TIMEOUT_US <= g < RETRY_TIMEOUT_US + TICK_US for g in gaps)
+    assert v.missions.mission == old
+    assert any("timed out at item 0; old mission kept" in t for t in v.texts)
+
+
+def test_progress_resets_the_retry_count():
+    v = Vehicle()
+    items = plan(v)
+    v.exchange(v.client.mission_count_encode(1, 1, len(items)))
+    for seq, item in enumerate(items):
+        for _ in range(int(3 * RETRY_TIMEOUT_US / TICK_US)):     # each item late by three retries
+            v.tick()
+        out = v.exchange(item)
+    assert one(out, "MISSION_ACK").type == M.MAV_MISSION_ACCEPTED
+
+
+def test_an_item_out_of_sequence_gets_the_expected_one_requested_again_and_duplicates_are_ignored():
+    v = Vehicle()
+    items = plan(v)
+    v.exchange(v.client.mission_count_encode(1, 1, len(items)))
+    assert one(v.exchange(items[0]), "MISSION_REQUEST_INT").seq == 1
+    assert one(v.exchange(items[3]), "MISSION_REQUEST_INT").seq == 1      # skipped ahead: ask again
+    assert v.exchange(items[0]) == []                                     # duplicate: ignored
+    for item in items[1:]:
+        out = v.exchange(item)
+    assert one(out, "MISSION_ACK").type == M.MAV_MISSION_ACCEPTED
+    assert [fields(m) for m in v.download()] == [fields(m) for m in items]
+
+
+def test_a_repeated_count_repeats_the_request_and_a_repeated_last_item_repeats_the_ack():
+    v = Vehicle()
+    items = plan(v)
+    count = v.client.mission_count_encode(1, 1, len(items))
+    v.exchange(count)
+    v.exchange(items[0])
+    assert one(v.exchange(count), "MISSION_REQUEST_INT").seq == 1         # our request was lost
+    for item in items[1:]:
+        v.exchange(item)
+    assert one(v.exchange(items[-1]), "MISSION_ACK").type == M.MAV_MISSION_ACCEPTED   # ACK was lost
+    assert v.exchange(items[1]) == []                                     # stale duplicate
+
+
+def test_the_old_mission_is_kept_while_an_upload_is_under_way_and_when_it_fails():
+    v = Vehicle()
+    v.upload(plan(v))
+    old = v.missions.mission
+    v.exchange(v.client.mission_count_encode(1, 1, 4))
+    v.exchange(wp(v.client, 0, lat=1.0))
+    assert v.missions.mission == old
+    ack = one(v.exchange(wp(v.client, 1, lat=95.0)), "MISSION_ACK")
+    assert ack.type == M.MAV_MISSION_INVALID_PARAM5_X
+    assert v.missions.mission == old
+    assert [fields(m) for m in v.download()] == [fields(m) for m in plan(v)]
+
+
+def test_a_cancelled_upload_keeps_the_old_mission():
+    v = Vehicle()
+    v.upload(plan(v))
+    v.exchange(v.client.mission_count_encode(1, 1, 4))
+    v.exchange(v.client.mission_ack_encode(1, 1, M.MAV_MISSION_OPERATION_CANCELLED))
+    assert len(v.missions.mission) == 5
+    assert v.tick(RETRY_TIMEOUT_US) == []                  # no more requests: the upload is over
+    assert "Mission upload cancelled; old mission kept" in v.texts
+
+
+# ---------------------------------------------------------------------------- ACK codes
+GLOBAL_FRAMES = [M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_INT,
+                 M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL]
+
+
+@pytest.mark.parametrize("frame", GLOBAL_FRAMES)
+@pytest.mark.parametrize("lat, lon, alt, code", [
+    (90.5, LON, 10.0, M.MAV_MISSION_INVALID_PARAM5_X),
+    (-91.0, LON, 10.0, M.MAV_MISSION_INVALID_PARAM5_X),
+    (LAT, 180.5, 10.0, M.MAV_MISSION_INVALID_PARAM6_Y),
+    (LAT, LON, 20_000.0, M.MAV_MISSION_INVALID_PARAM7),
+    (LAT, LON, math.nan, M.MAV_MISSION_INVALID_PARAM7),
+    (LAT, LON, -2000.0, M.MAV_MISSION_INVALID_PARAM7),
+])
+def test_bad_coordinates_are_refused_with_the_param_that_is_wrong(frame, lat, lon, alt, code):
+    v = Vehicle()
+    ack = v.upload([wp(v.client, 0, lat=lat, lon=lon, alt=alt, frame=frame)])
+    assert ack.type == code
+    assert v.missions.mission == ()
+    assert any(t.startswith("Mission rejected: item 0") for t in v.texts)
+
+
+@pytest.mark.parametrize("x, y, z, code", [
+    (math.nan, LON, 10.0, M.MAV_MISSION_INVALID_PARAM5_X),
+    (LAT, math.nan, 10.0, M.MAV_MISSION_INVALID_PARAM6_Y),
+    (math.inf, LON, 10.0, M.MAV_MISSION_INVALID_PARAM5_X),
+])
+def test_nan_where_a_position_is_required_is_refused(x, y, z, code):
+    v = Vehicle()
+    item = v.client.mission_item_encode(1, 1, 0, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_CMD_NAV_WAYPOINT,
+                                        0, 1, 0, 0, 0, 0, x, y, z)
+    assert v.upload([item]).type == code
+
+
+@pytest.mark.parametrize("north, east, down, code", [
+    (10.0, 5.0, -3.0, M.MAV_MISSION_ACCEPTED),
+    (150_000.0, 0.0, -3.0, M.MAV_MISSION_INVALID_PARAM5_X),
+    (0.0, -150_000.0, -3.0, M.MAV_MISSION_INVALID_PARAM6_Y),
+    (0.0, 0.0, -50_000.0, M.MAV_MISSION_INVALID_PARAM7),
+])
+def test_local_ned_items_are_checked_in_metres(north, east, down, code):
+    v = Vehicle()
+    item = v.client.mission_item_int_encode(1, 1, 0, M.MAV_FRAME_LOCAL_NED, M.MAV_CMD_NAV_WAYPOINT, 0, 1,
+                                            0, 0, 0, 0, round(north * 1e4), round(east * 1e4), down)
+    assert v.upload([item]).type == code
+    if code == M.MAV_MISSION_ACCEPTED:
+        it = v.missions.mission[0]
+        assert (it.x, it.y, it.z) == pytest.approx((10.0, 5.0, -3.0))
+
+
+@pytest.mark.parametrize("frame", [M.MAV_FRAME_BODY_FRD, M.MAV_FRAME_LOCAL_ENU, M.MAV_FRAME_GLOBAL_TERRAIN_ALT])
+def test_a_frame_we_cannot_fly_is_unsupported_frame(frame):
+    v = Vehicle()
+    assert v.upload([wp(v.client, 0, frame=frame)]).type == M.MAV_MISSION_UNSUPPORTED_FRAME
+
+
+def test_a_waypoint_in_the_mission_frame_has_no_position_and_is_unsupported_frame():
+    v = Vehicle()
+    assert v.upload([wp(v.client, 0, frame=M.MAV_FRAME_MISSION)]).type == M.MAV_MISSION_UNSUPPORTED_FRAME
+
+
+@pytest.mark.parametrize("command", [M.MAV_CMD_DO_SET_SERVO, M.MAV_CMD_NAV_LOITER_TURNS,
+                                     M.MAV_CMD_DO_SET_ROI_LOCATION, M.MAV_CMD_NAV_VTOL_TAKEOFF, 31337])
+def test_a_command_we_cannot_execute_is_unsupported(command):
+    v = Vehicle()
+    ack = v.upload([wp(v.client, 0), wp(v.client, 1, command=command)])
+    assert ack.type == M.MAV_MISSION_UNSUPPORTED
+    assert any(f"command {command} not supported" in t for t in v.texts)
+
+
+@pytest.mark.parametrize("command", [M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM,
+                                     M.MAV_CMD_NAV_LOITER_TIME, M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_TAKEOFF])
+def test_every_position_command_we_fly_is_accepted(command):
+    v = Vehicle()
+    assert v.upload([wp(v.client, 0, command=command)]).type == M.MAV_MISSION_ACCEPTED
+
+
+def test_a_jump_to_an_item_that_does_not_exist_is_invalid_param1():
+    v = Vehicle()
+    jump = v.client.mission_item_int_encode(1, 1, 1, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_JUMP, 0, 1,
+                                            7, 2, 0, 0, 0, 0, 0)
+    assert v.upload([wp(v.client, 0), jump]).type == M.MAV_MISSION_INVALID_PARAM1
+
+
+def test_an_item_beyond_the_announced_count_is_invalid_sequence():
+    v = Vehicle()
+    v.exchange(v.client.mission_count_encode(1, 1, 2))
+    assert one(v.exchange(wp(v.client, 5)), "MISSION_ACK").type == M.MAV_MISSION_INVALID_SEQUENCE
+
+
+def test_a_download_request_beyond_the_count_is_invalid_sequence():
+    v = Vehicle()
+    v.upload(plan(v))
+    v.exchange(v.client.mission_request_list_encode(1, 1))
+    ack = one(v.exchange(v.client.mission_request_int_encode(1, 1, 9)), "MISSION_ACK")
+    assert ack.type == M.MAV_MISSION_INVALID_SEQUENCE
+
+
+def test_more_items_than_the_mega2560_holds_is_no_space_naming_the_limit():
+    eeprom = Eeprom(MemoryStorage(BOARDS["mega2560"]), "mega2560")
+    eeprom.format()
+    v = Vehicle(EepromMissionStore(eeprom))
+    ack = one(v.exchange(v.client.mission_count_encode(1, 1, 40)), "MISSION_ACK")
+    assert ack.type == M.MAV_MISSION_NO_SPACE
+    assert "Mission rejected: 40 items, the mega2560 holds 17" in v.texts
+    assert v.upload([wp(v.client, i) for i in range(17)]).type == M.MAV_MISSION_ACCEPTED
+
+
+def test_a_second_client_is_refused_while_an_upload_is_under_way():
+    v = Vehicle()
+    other = new_codec(245, 190)                            # MAVSDK's default ids
+    v.exchange(v.client.mission_count_encode(1, 1, 3))
+    v.send(other.mission_count_encode(1, 1, 2), other)
+    ack = one(v.tick(), "MISSION_ACK")
+    assert ack.type == M.MAV_MISSION_ERROR and ack.target_system == 245
+
+
+def test_messages_for_another_vehicle_are_ignored():
+    v = Vehicle()
+    assert v.exchange(v.client.mission_count_encode(7, 1, 3)) == []
+    assert v.exchange(v.client.mission_request_list_encode(1, 99)) == []
+
+
+# ---------------------------------------------------------------------------- fence, rally, clear
+@pytest.mark.parametrize("kind", [M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY])
+def test_fence_and_rally_uploads_are_unsupported_and_download_empty(kind):
+    v = Vehicle()
+    v.upload(plan(v))
+    ack = one(v.exchange(v.client.mission_count_encode(1, 1, 4, kind)), "MISSION_ACK")
+    assert (ack.type, ack.mission_type) == (M.MAV_MISSION_UNSUPPORTED, kind)
+    count = one(v.exchange(v.client.mission_request_list_encode(1, 1, kind)), "MISSION_COUNT")
+    assert (count.count, count.mission_type) == (0, kind)
+    ack = one(v.exchange(v.client.mission_clear_all_encode(1, 1, kind)), "MISSION_ACK")
+    assert (ack.type, ack.mission_type) == (M.MAV_MISSION_ACCEPTED, kind)
+    assert len(v.missions.mission) == 5                    # the mission itself untouched
+
+
+def test_clear_all_empties_the_mission_and_the_store():
+    v = Vehicle()
+    v.upload(plan(v))
+    ack = one(v.exchange(v.client.mission_clear_all_encode(1, 1)), "MISSION_ACK")
+    assert ack.type == M.MAV_MISSION_ACCEPTED
+    assert v.missions.mission == () and DatamanStore(v.storage.reboot(), capacity=50).load().items == ()
+    assert one(v.exchange(v.client.mission_request_list_encode(1, 1)), "MISSION_COUNT").count == 0
+
+
+# ---------------------------------------------------------------------------- current / reached
+def current_msgs(v):
+    return [m for m in v.all if m.get_type() == "MISSION_CURRENT"]
+
+
+def test_set_current_is_answered_with_mission_current_and_tells_the_navigator():
+    v = Vehicle()
+    v.upload(plan(v))
+    asked = []
+    v.missions.on_current_set = asked.append
+    v.exchange(v.client.mission_set_current_encode(1, 1, 3))
+    assert [m.seq for m in current_msgs(v)] == [3]
+    assert v.missions.current == 3 and asked == [3]
+    v.exchange(v.client.mission_set_current_encode(1, 1, 42))
+    assert [m.seq for m in current_msgs(v)] == [3]
+    assert "Mission item 42 not in list (5 items)" in v.texts
+
+
+def test_mission_current_is_broadcast_at_1_hz_with_total_and_state():
+    v = Vehicle()
+    seen = []
+    for _ in range(int(3e6 / TICK_US)):
+        v.tick()
+        seen += [(v.clock.t_us, m) for m in current_msgs(v)]
+    assert len(seen) == 3
+    assert seen[0][1].total == 65535 and seen[0][1].mission_state == M.MISSION_STATE_NO_MISSION
+    v.upload(plan(v))
+    for _ in range(int(1e6 / TICK_US)):
+        v.tick()
+        seen += [m for m in current_msgs(v)]
+    last = seen[-1]
+    assert (last.total, last.mission_state) == (5, M.MISSION_STATE_NOT_STARTED)
+
+
+def test_the_navigator_moves_current_and_announces_items_reached():
+    v = Vehicle()
+    v.upload(plan(v))
+    assert v.missions.set_current(2) and not v.missions.set_current(5)
+    v.missions.item_reached(1)
+    v.tick()
+    assert [m.seq for m in current_msgs(v)] == [2]
+    assert [m.seq for m in v.all if m.get_type() == "MISSION_ITEM_REACHED"] == [1]
+    reached = 0
+    for _ in range(int(15e6 / TICK_US)):                    # repeated ten times with MISSION_CURRENT
+        v.tick()
+        reached += sum(m.get_type() == "MISSION_ITEM_REACHED" for m in v.all)
+    assert reached == 10
+
+
+def test_a_corrupt_store_is_reported_and_the_vehicle_starts_without_a_mission():
+    v = Vehicle()
+    v.upload(plan(v))
+    storage = v.storage.reboot()
+    for off in (0, dataman_bytes(50) // 2):
+        storage.write_block(off + 30, b"garbage")
+    rebooted = Vehicle(DatamanStore(storage, capacity=50))
+    assert rebooted.missions.mission == ()
+    assert "Stored mission corrupt" in rebooted.missions.load_problem
