@@ -172,8 +172,11 @@ class Plant:
             thrust_cmd.append(0.0 if pack.empty else
                               motor.thrust_n(pwm_us_to_voltage(self.pwm_us[i]), pack.voltage_v))
 
-        coef, lag = self._motor_coef, self.lag
-        thrust = self.thrust_n
+        lag = self.lag
+        (ax0, ay0, az0, ah0, ik0), (ax1, ay1, az1, ah1, ik1), (ax2, ay2, az2, ah2, ik2), \
+            (ax3, ay3, az3, ah3, ik3) = self._motor_coef
+        c0, c1, c2, c3 = thrust_cmd
+        t0, t1, t2, t3 = self.thrust_n
         x = self.x
         f = self.body.derivative
         h = self.h_s
@@ -181,16 +184,18 @@ class Plant:
         dist_d = inp.disturbance_ned_n[2]
         sqrt = math.sqrt
         for k in range(self.substeps):
-            fz = mx = my = mz = hz = 0.0
-            for i in range(4):
-                t_i = thrust[i] + (thrust_cmd[i] - thrust[i]) * lag
-                thrust[i] = t_i
-                cx, cy, cz, ch, inv_k = coef[i]
-                fz -= t_i
-                mx += cx * t_i
-                my += cy * t_i
-                mz += cz * t_i
-                hz += ch * sqrt(t_i * inv_k)      # rotor speed from thrust (eq. 3.40)
+            # rotor lag (exact over the sub-step), then the frame table's wrench (eq. 3.46) and
+            # the rotors' angular momentum from their speed (eq. 3.40), unrolled: the hot path
+            t0 += (c0 - t0) * lag
+            t1 += (c1 - t1) * lag
+            t2 += (c2 - t2) * lag
+            t3 += (c3 - t3) * lag
+            fz = -(t0 + t1 + t2 + t3)
+            mx = ax0 * t0 + ax1 * t1 + ax2 * t2 + ax3 * t3
+            my = ay0 * t0 + ay1 * t1 + ay2 * t2 + ay3 * t3
+            mz = az0 * t0 + az1 * t1 + az2 * t2 + az3 * t3
+            hz = (ah0 * sqrt(t0 * ik0) + ah1 * sqrt(t1 * ik1) + ah2 * sqrt(t2 * ik2)
+                  + ah3 * sqrt(t3 * ik3))
             inp.force_frd_n = (0.0, 0.0, fz)
             inp.torque_frd_nm = (mx, my, mz)
             inp.rotor_momentum_z_nms = hz
@@ -205,6 +210,7 @@ class Plant:
                 self.on_ground = False
         if not math.isfinite(sum(x)):
             raise PlantDiverged(f"state became non-finite at t={self.time_us} us: {x}")
+        self.thrust_n = [t0, t1, t2, t3]
         self.x = x
         self._update_battery(self.period_us * 1e-6)
         self.time_us += self.period_us
