@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 
@@ -103,7 +104,10 @@ def main(argv=None) -> int:
     hal = Hal(clock=sim.clock, storage=storage, sensors=sim, pwm=sim, links=links)
     estimator = boot.build_estimator(params, model, loop_hz)
     vehicle_ref = []
-    commander = Commander(params, lambda sev, text: vehicle_ref[0].notify(sev, text))
+    notify = lambda sev, text: vehicle_ref[0].notify(sev, text)   # noqa: E731
+    # --- mission protocol (gcs/missions.py): the navigator flies the MissionService's mission ---
+    missions = boot.build_missions(eeprom, dataman, system_id=sysid, notify=notify, say=say)
+    commander = Commander(params, notify, missions=missions)
     timer = MonotonicTimer()
     extra = []
     if args.debug_slow_task_us > 0:
@@ -124,9 +128,6 @@ def main(argv=None) -> int:
         return 2
     vehicle_ref.append(vehicle)
     from .gcs.services import GcsServices
-    # --- mission protocol (gcs/missions.py) ---
-    missions = boot.build_missions(eeprom, dataman, system_id=sysid, notify=vehicle.notify, say=say)
-    # --- end mission protocol ---
     vehicle.services = GcsServices(links, system_id=sysid, params=params, commander=commander,
                                    view=vehicle, clock=hal.clock, missions=missions)
     if missions.load_problem:
@@ -147,6 +148,8 @@ def main(argv=None) -> int:
             break
         runner.run_due(frame.imu.time_us)
         vehicle.tick(frame)
+        if vehicle.services.reboot_requested:      # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, already acked
+            break
         for kind in sim.stats.take_new():
             if kind not in reported:
                 reported.add(kind)
@@ -162,7 +165,19 @@ def main(argv=None) -> int:
         f"{st.overruns()} overruns, load {st.load * 100:.0f} %, bad input: {bad or 'none'}")
     say("task mean/max us (overruns): " + ", ".join(f"{name} {ts.mean_us:.0f}/{ts.max_us} ({ts.overruns})"
                                                     for name, ts in st.stats.items()))
+    if vehicle.services.reboot_requested:
+        reboot(argv, [sim, *links], say)
     return 0
+
+
+def reboot(argv, links, say) -> None:
+    """Restart this process as a reboot does (the EEPROM and mission store stay, never --wipe)."""
+    args = [a for a in (sys.argv[1:] if argv is None else list(argv)) if a != "--wipe"]
+    for link in links:
+        link.close()
+    say("rebooting")
+    sys.stderr.flush()
+    os.execv(sys.executable, [sys.executable, "-m", "firmware_py", *args])
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-VERBS = {"arm": 0, "disarm": 0, "takeoff": 1, "land": 0, "hold": 0}
+VERBS = {"arm": 0, "disarm": 0, "takeoff": 1, "land": 0, "hold": 0, "mission": 1, "rtl": 0}
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,8 @@ class CommandSchedule:
             cmd = self.vehicle.commander
             result = {"arm": lambda: cmd.arm(), "disarm": lambda: cmd.disarm(),
                       "takeoff": lambda: cmd.takeoff(c.args[0] if c.args else None),
-                      "land": lambda: cmd.land(), "hold": lambda: cmd.hold()}[c.verb]()
+                      "land": lambda: cmd.land(), "hold": lambda: cmd.hold(),
+                      "mission": lambda: cmd.mission_start(int(c.args[0]) if c.args else None),
+                      "rtl": lambda: cmd.rtl()}[c.verb]()
             self.vehicle.notify("info", f"scheduled {c.verb}: {result.outcome.name.lower()}"
                                         f"{' (' + result.reason + ')' if result.reason else ''}")

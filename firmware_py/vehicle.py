@@ -108,7 +108,15 @@ class Vehicle:
             self.services.update()
 
     def run_battery_monitor(self) -> None:
-        pass    # battery failsafes come with the GCS/failsafe issue; readings are already streamed
+        """Feed the battery failsafe: the state of charge of the emptiest pack (-1: unknown)."""
+        if not hasattr(self.commander, "battery"):
+            return
+        try:
+            packs = self.batteries()
+        except AttributeError:          # a HAL without battery input
+            packs = []
+        known = [b.remaining for b in packs if math.isfinite(b.remaining) and b.remaining >= 0.0]
+        self.commander.battery(min(known) if known else -1.0)
 
     def run_param_save(self) -> None:
         try:

@@ -15,11 +15,23 @@ class GroundStation:
                                                source_component=190, dialect="common")
         self.target = target_system
         self.last: dict[str, object] = {}
+        self._last_hb = 0.0
+        # a GCS heartbeats at 1 Hz; this one at 5 Hz of wall time, since lockstep at --speed max
+        # runs sim time (where COM_DL_LOSS_T counts) several times faster
+        self.send_heartbeats = True
 
     def close(self) -> None:
         self.conn.close()
 
+    def heartbeat(self) -> None:
+        self._last_hb = time.monotonic()
+        self.conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
     def recv(self, types=None, timeout_s: float = 5.0):
+        # udpin learns the vehicle's address from its first datagram; heartbeat once it is known
+        if self.send_heartbeats and getattr(self.conn, "last_address", None) \
+                and time.monotonic() - self._last_hb > 0.2:
+            self.heartbeat()
         msg = self.conn.recv_match(type=types, blocking=True, timeout=timeout_s)
         if msg is not None:
             self.last[msg.get_type()] = msg
@@ -35,7 +47,7 @@ class GroundStation:
 
     def wait_heartbeat(self, timeout_s: float = 60.0):
         hb = self.wait(lambda m: m.get_srcSystem() == self.target, "HEARTBEAT", timeout_s, "heartbeat")
-        self.conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        self.heartbeat()
         return hb
 
     def command(self, command: int, *params: float, timeout_s: float = 10.0):

@@ -1,9 +1,25 @@
-"""Arming, take-off, hold and landing: the vehicle's flight state and its reference.
+"""Flight modes, the mission executor and the failsafes: the vehicle's flight state and its reference.
 
-This is the first part of the flight-mode logic (PX4's commander + navigator):
-it owns the armed state and the navigation state, answers commands with a
-MAV_RESULT-like outcome and a reason, and produces the Reference the controller
-tracks each tick. Missions, RTL and failsafes extend it (the GCS issue).
+PX4's commander + navigator in one place. It owns the armed state and the navigation state,
+answers commands with a MAV_RESULT-like outcome and a reason, and produces the Reference the
+controller tracks each tick (position, velocity, acceleration, yaw, yaw rate; trajectory.py).
+
+    IDLE --arm/takeoff--> TAKEOFF --> LOITER <--> MISSION / POSCTL
+                 any flying state --> RTL (climb, return, land) --> IDLE (disarmed)
+                 any flying state --> LAND --> IDLE (disarmed)
+
+Mission items (MAVLink MAV_CMD, PX4 semantics): NAV_WAYPOINT (hold param1 s, acceptance radius
+param2 or NAV_ACC_RAD, yaw param4 deg, NaN keeps the heading), NAV_LOITER_UNLIM, NAV_LOITER_TIME
+(param1 s), NAV_LAND, NAV_TAKEOFF, NAV_RETURN_TO_LAUNCH, DO_CHANGE_SPEED (param2 m/s), DO_JUMP
+(param1 target seq, param2 repeats, -1 forever); frames GLOBAL(_INT) (AMSL), GLOBAL_RELATIVE_ALT
+(_INT) (above home) and LOCAL_NED. At the end of a mission the vehicle loiters (PX4), unless the
+last item landed or returned.
+
+Failsafes (each announced by ``notify`` and visible in ``nav`` and ``failsafe``): GCS link loss
+(no GCS HEARTBEAT for COM_DL_LOSS_T s of the estimate's clock, once a GCS was connected, i.e.
+sent two heartbeats within COM_DL_LOSS_T: a single one-off HEARTBEAT is not a link) -> RTL;
+battery below BAT_LOW_THR -> RTL, below BAT_CRIT_THR -> LAND; geofence (GF_MAX_HOR_DIST,
+GF_MAX_VER_DIST from home, 0 = off) -> RTL. Every timer runs on ``StateEstimate.time_us``.
 """
 from __future__ import annotations
 
@@ -12,20 +28,45 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Callable
 
+from quadsitl_common.geodesy import geodetic_to_ned, ned_to_geodetic
+
 from ..messages import Reference, StateEstimate
-from .trajectory import AxisLimits, PositionTracker
+from .trajectory import PathLimits, PathTracker, YawTracker, wrap_pi
 
 LANDED_ALT_M = 0.3          # below this height above home with no vertical speed...
 LANDED_SPEED_M_S = 0.15
 LANDED_TIME_S = 1.0         # ...for this long: touchdown
 MAX_LAND_REF_BELOW_M = 0.5  # the land reference stops this far below home (no windup)
+LAND_SLOW_ALT_M = 3.0       # above this the descent uses MPC_Z_VEL_MAX_DN, below MPC_LAND_SPEED
+ALT_ACC_RAD_M = 0.8         # PX4 NAV_MC_ALT_RAD: vertical acceptance of a waypoint
+LAND_ALIGN_M = 0.5          # a landing descends once the reference is this close above the spot
+YAW_ACC_DEG_S2 = 60.0       # yaw acceleration of the reference
+BATTERY_DEBOUNCE_S = 2.0    # a battery level must stay below a threshold this long
+RTL_BELOW_FENCE_M = 1.0     # RTL altitude stays this far under GF_MAX_VER_DIST
+SPEED_MARGIN = 0.9          # the reference flies at most 0.9 MPC_XY_VEL_MAX: tracking overshoot
+                            # (a few %) keeps the vehicle itself under the limit (seed 000: 4 m/s)
+
+# MAVLink numbers the navigator reads from mission items (common.xml)
+CMD_WAYPOINT, CMD_LOITER_UNLIM, CMD_LOITER_TIME, CMD_RTL, CMD_LAND, CMD_TAKEOFF = 16, 17, 19, 20, 21, 22
+CMD_DO_JUMP, CMD_DO_CHANGE_SPEED = 177, 178
+FRAME_GLOBAL, FRAME_LOCAL_NED, FRAME_GLOBAL_REL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_INT = 0, 1, 3, 5, 6
+AMSL_FRAMES = {FRAME_GLOBAL, FRAME_GLOBAL_INT}
+# MISSION_CURRENT.mission_state (MAVLink MISSION_STATE) and mission_mode
+MS_NO_MISSION, MS_NOT_STARTED, MS_ACTIVE, MS_PAUSED, MS_COMPLETE = 1, 2, 3, 4, 5
+MISSION_MODE_IN_MISSION, MISSION_MODE_SUSPENDED = 1, 2
+# MAV_LANDED_STATE
+LANDED_ON_GROUND, LANDED_IN_AIR, LANDED_TAKEOFF, LANDED_LANDING = 1, 2, 3, 4
 
 
 class NavState(Enum):
     IDLE = "idle"               # on the ground (armed or not)
-    TAKEOFF = "takeoff"
-    HOLD = "hold"
-    LAND = "land"
+    TAKEOFF = "takeoff"         # AUTO.TAKEOFF
+    LOITER = "loiter"           # AUTO.LOITER (PX4 "Hold")
+    HOLD = "loiter"             # alias of LOITER (the first commander's name)
+    MISSION = "mission"         # AUTO.MISSION
+    RTL = "rtl"                 # AUTO.RTL
+    LAND = "land"               # AUTO.LAND
+    POSCTL = "posctl"           # POSCTL: without sticks it holds position, like LOITER
 
 
 class Outcome(Enum):
@@ -42,20 +83,92 @@ class CommandResult:
     reason: str = ""
 
 
+def _finite(x) -> bool:
+    return x is not None and math.isfinite(x)
+
+
 class Commander:
-    def __init__(self, params, notify: Callable[[int, str], None]):
+    """Modes, missions and failsafes.
+
+    Parameters
+    ----------
+    params : Params
+        Read every tick (MPC_*, NAV_ACC_RAD, RTL_RETURN_ALT, COM_DL_LOSS_T, BAT_*, GF_*, ...).
+    notify : callable(severity, text)
+        STATUSTEXT to the ground (MAV_SEVERITY numbers).
+    missions : MissionService or None
+        The mission in force (`mission`, `current`, `set_current`, `item_reached`, and the
+        `mission_state`/`mission_mode` attributes the navigator keeps); None: no missions.
+    """
+
+    def __init__(self, params, notify: Callable[[int, str], None], missions=None):
         self.params = params
         self.notify = notify          # (MAV_SEVERITY, text) -> STATUSTEXT
+        self.missions = missions
         self.armed = False
         self.nav = NavState.IDLE
         self.home_ned: tuple[float, float, float] | None = None
         self.target_ned = (0.0, 0.0, 0.0)
         self.yaw_sp = 0.0
-        self.tracker = PositionTracker()
+        self.tracker = PathTracker()
+        self.yaw = YawTracker()
         self.est: StateEstimate | None = None
+        self.landed = True
+        self.failsafe: str | None = None
         self._landed_for_s = 0.0
         self._last_us: int | None = None
-        self.landed = True
+        self._landing = False             # in the descent of LAND, RTL or a mission NAV_LAND
+        self._land_ne = (0.0, 0.0)
+        self._cruise_m_s: float | None = None       # DO_CHANGE_SPEED; None: MPC_XY_VEL_MAX
+        self._rtl_phase = ""              # "climb", "return", "land"
+        self._rtl_alt_d = 0.0
+        self._rtl_mission_seq: int | None = None    # RTL started by a mission item
+        # mission executor
+        self._item = None                 # the MissionItem being flown
+        self._item_phase = ""             # "climb" (pre-mission take-off), "fly", "hold", "land", "loiter"
+        self._hold_until_us = 0
+        self._yaw_wanted = False
+        self._jumps: dict[int, int] = {}  # DO_JUMP seq -> jumps made
+        self._reached_us: int | None = None   # tick of the last MISSION_ITEM_REACHED
+        # failsafes
+        self._last_gcs_us: int | None = None
+        self._gcs_link_up = False         # two GCS heartbeats within COM_DL_LOSS_T were seen
+        self._link_lost = False
+        self._battery = -1.0
+        self._battery_low_since: int | None = None
+        self._battery_crit_since: int | None = None
+        self._battery_level = 0           # 0 ok, 1 low acted on, 2 critical acted on
+        self._fence_breached = False
+        if missions is not None:
+            missions.on_mission_changed = self._on_mission_changed
+            missions.on_current_set = self._on_current_set
+            self._set_mission_state(MS_NOT_STARTED)
+
+    # ------------------------------------------------------------------ views
+    @property
+    def flying(self) -> bool:
+        return self.armed and self.nav is not NavState.IDLE
+
+    @property
+    def home_geodetic(self) -> tuple[float, float, float] | None:
+        """Home (lat deg, lon deg, alt m AMSL); before arming, where the vehicle stands."""
+        est = self.est
+        if est is None or est.origin is None:
+            return None
+        home = self.home_ned if self.home_ned is not None else est.pos_ned_m
+        return ned_to_geodetic(*home, est.origin)
+
+    def landed_state(self) -> int:
+        """MAV_LANDED_STATE: 1 on ground, 2 in air, 3 taking off, 4 landing."""
+        if not self.flying:
+            return LANDED_ON_GROUND
+        if self._landing and math.hypot(self._land_ne[0] - self.tracker.pre_pos[0],
+                                        self._land_ne[1] - self.tracker.pre_pos[1]) < LAND_ALIGN_M:
+            return LANDED_LANDING           # descending (moving over the spot counts as in air)
+        if self.nav is NavState.TAKEOFF or (self.nav is NavState.MISSION and (
+                self._item_phase == "climb" or (self._item is not None and self._item.command == CMD_TAKEOFF))):
+            return LANDED_TAKEOFF
+        return LANDED_IN_AIR
 
     # ------------------------------------------------------------------ commands
     def prearm_failure(self) -> str | None:
@@ -64,6 +177,8 @@ class Commander:
             return "Preflight Fail: estimator not ready (no attitude or position yet)"
         if est.origin is None:
             return "Preflight Fail: no GPS fix, home not set"
+        if 0.0 <= self._battery < self.params.get("BAT_LOW_THR"):
+            return f"Preflight Fail: battery low ({self._battery * 100:.0f} %)"
         return None
 
     def arm(self, force: bool = False) -> CommandResult:
@@ -77,11 +192,18 @@ class Commander:
         est = self.est
         self.armed = True
         self.nav = NavState.IDLE
+        self.landed = True
         pos = est.pos_ned_m if est is not None else (0.0, 0.0, 0.0)
         self.home_ned = pos
         self.target_ned = pos
         self.yaw_sp = est.euler_rad[2] if est is not None else 0.0
         self.tracker.reset(pos)
+        self.yaw.reset(self.yaw_sp)
+        self._cruise_m_s = None
+        self._landing = False
+        self.failsafe = None
+        self._battery_level = 0
+        self._fence_breached = False
         self.notify(6, "Armed")
         return CommandResult(Outcome.ACCEPTED)
 
@@ -92,26 +214,26 @@ class Commander:
             why = "Disarming denied: not landed"
             self.notify(4, why)
             return CommandResult(Outcome.DENIED, why)
+        self._leave_mission()
         self.armed = False
         self.nav = NavState.IDLE
+        self.landed = True
+        self._landing = False
         self.notify(6, "Disarmed")
         return CommandResult(Outcome.ACCEPTED)
 
     def takeoff(self, altitude_m: float | None = None) -> CommandResult:
+        """Climb to ``altitude_m`` above home (None/NaN: MIS_TAKEOFF_ALT) and loiter there."""
         if not self.armed:
             return CommandResult(Outcome.DENIED, "Takeoff denied: disarmed")
-        alt = self.params.get("MIS_TAKEOFF_ALT") if altitude_m is None or not math.isfinite(altitude_m) \
-            else altitude_m
+        alt = self.params.get("MIS_TAKEOFF_ALT") if not _finite(altitude_m) else altitude_m
         if not 0.5 <= alt <= 1000.0:
             return CommandResult(Outcome.DENIED, f"Takeoff denied: altitude {alt:g} m outside 0.5..1000 m")
-        hn, he, hd = self.home_ned
-        est = self.est
-        start = est.pos_ned_m if est is not None else self.home_ned
-        if self.nav is NavState.IDLE:
-            self.tracker.reset(start)
-        self.target_ned = (start[0], start[1], hd - alt)
+        self._leave_mission()
+        self._landing = False
+        start = self._lift_off()
+        self.target_ned = (start[0], start[1], self.home_ned[2] - alt)
         self.nav = NavState.TAKEOFF
-        self.landed = False
         self.notify(6, f"Takeoff to {alt:.1f} m")
         return CommandResult(Outcome.ACCEPTED)
 
@@ -120,24 +242,130 @@ class Commander:
             return CommandResult(Outcome.DENIED, "Land denied: disarmed")
         if self.nav is NavState.IDLE:
             return CommandResult(Outcome.ACCEPTED, "already landed")
+        self._leave_mission()
+        self._start_landing(self._stop_point()[:2])
         self.nav = NavState.LAND
-        self._landed_for_s = 0.0
         self.notify(6, "Landing")
         return CommandResult(Outcome.ACCEPTED)
 
-    def hold(self) -> CommandResult:
+    def hold(self, nav: NavState = NavState.LOITER) -> CommandResult:
+        """AUTO.LOITER (or POSCTL) at the point where the reference can stop."""
         if not self.armed or self.nav is NavState.IDLE:
-            return CommandResult(Outcome.DENIED, "Hold denied: not flying")
-        est = self.est
-        self.target_ned = est.pos_ned_m if est is not None else self.tracker.pos
-        self.nav = NavState.HOLD
+            return CommandResult(Outcome.ACCEPTED, "on ground")     # PX4 takes the mode on the ground
+        self._leave_mission()
+        self._landing = False
+        self.target_ned = self._stop_point()
+        self.nav = nav
         return CommandResult(Outcome.ACCEPTED)
 
-    # ------------------------------------------------------------------ every tick
-    @property
-    def flying(self) -> bool:
-        return self.armed and self.nav is not NavState.IDLE
+    def rtl(self) -> CommandResult:
+        if not self.flying:
+            return CommandResult(Outcome.DENIED, "RTL denied: not flying")
+        self._leave_mission()
+        self._start_rtl()
+        self.notify(6, "Returning to launch")
+        return CommandResult(Outcome.ACCEPTED)
 
+    def mission_start(self, first_seq: int | None = None) -> CommandResult:
+        m = self.missions
+        if m is None or not m.mission:
+            return CommandResult(Outcome.DENIED, "Mission start denied: no mission")
+        if not self.armed:
+            return CommandResult(Outcome.DENIED, "Mission start denied: disarmed")
+        if first_seq is not None and _finite(first_seq) and first_seq >= 0:
+            if not m.set_current(int(first_seq)):
+                return CommandResult(Outcome.DENIED, f"Mission start denied: no item {int(first_seq)}")
+        elif getattr(m, "mission_state", None) == MS_COMPLETE:
+            m.set_current(0)
+            self._jumps = {}
+        if not self.flying:
+            start = self._lift_off()
+            self.nav = NavState.MISSION
+            self._set_mission_state(MS_ACTIVE)
+            if m.mission[m.current].command != CMD_TAKEOFF:
+                alt = self.params.get("MIS_TAKEOFF_ALT")       # PX4 climbs before the first item
+                self._item, self._item_phase = None, "climb"
+                self.target_ned = (start[0], start[1], self.home_ned[2] - alt)
+                self.notify(6, f"Mission: climb to {alt:.1f} m")
+                return CommandResult(Outcome.ACCEPTED)
+        else:
+            self._landing = False
+            self.nav = NavState.MISSION
+            self._set_mission_state(MS_ACTIVE)
+        self.notify(6, f"Mission started at item {m.current}")
+        self._enter_item(m.current)
+        return CommandResult(Outcome.ACCEPTED)
+
+    def set_mode(self, nav: NavState) -> CommandResult:
+        """DO_SET_MODE: LOITER, MISSION, RTL, LAND, TAKEOFF or POSCTL."""
+        if nav is NavState.LOITER or nav is NavState.POSCTL:
+            return self.hold(nav)
+        if nav is NavState.MISSION:
+            return self.mission_start()
+        if nav is NavState.RTL:
+            return self.rtl()
+        if nav is NavState.LAND:
+            return self.land()
+        if nav is NavState.TAKEOFF:
+            return self.takeoff(None)
+        return CommandResult(Outcome.DENIED, f"mode {nav.name} cannot be commanded")
+
+    def set_mission_current(self, seq: int) -> CommandResult:
+        m = self.missions
+        if m is None or not _finite(seq) or not m.set_current(int(seq)):
+            return CommandResult(Outcome.DENIED, f"Mission item {seq} not in list")
+        if self.nav is not NavState.MISSION and getattr(m, "mission_state", None) == MS_COMPLETE:
+            self._set_mission_state(MS_PAUSED)        # a new start goes on from this item
+        self._on_current_set(int(seq))
+        return CommandResult(Outcome.ACCEPTED)
+
+    def change_speed(self, speed_m_s: float) -> CommandResult:
+        """Cruise speed [m/s], at most MPC_XY_VEL_MAX; <= 0 or NaN: back to MPC_XY_VEL_MAX."""
+        if not _finite(speed_m_s) or speed_m_s <= 0.0:
+            self._cruise_m_s = None
+        else:
+            self._cruise_m_s = min(speed_m_s, self.params.get("MPC_XY_VEL_MAX"))
+        return CommandResult(Outcome.ACCEPTED)
+
+    def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, yaw_rad: float) -> CommandResult:
+        """Fly to a point (NaN fields keep the current target's) and loiter there."""
+        est = self.est
+        if not self.flying:
+            return CommandResult(Outcome.DENIED, "Reposition denied: not flying")
+        if est is None or est.origin is None:
+            return CommandResult(Outcome.DENIED, "Reposition denied: no global position")
+        n, e, d = self._stop_point()
+        if _finite(lat_deg) and _finite(lon_deg):
+            n, e, _ = geodetic_to_ned(lat_deg, lon_deg, 0.0, est.origin)
+        if _finite(alt_amsl_m):
+            d = est.origin[2] - alt_amsl_m
+        self._leave_mission()
+        self._landing = False
+        self.target_ned = (n, e, d)
+        if _finite(yaw_rad):
+            self.yaw_sp = wrap_pi(yaw_rad)
+        self.nav = NavState.LOITER
+        return CommandResult(Outcome.ACCEPTED)
+
+    # ------------------------------------------------------------------ inputs
+    def gcs_heartbeat(self, now_us: int) -> None:
+        """A GCS HEARTBEAT arrived (firmware clock)."""
+        if self._last_gcs_us is None or now_us > self._last_gcs_us:
+            if self._last_gcs_us is not None and now_us - self._last_gcs_us <= \
+                    self.params.get("COM_DL_LOSS_T") * 1_000_000:
+                self._gcs_link_up = True      # a heartbeat stream, not a one-off: a GCS is connected
+            self._last_gcs_us = now_us
+        if self._link_lost:
+            self._link_lost = False
+            self.notify(6, "GCS link regained")
+            if self.failsafe == "GCS link lost":
+                self.failsafe = None
+
+    def battery(self, remaining_fraction: float) -> None:
+        """State of charge 0..1 of the emptiest pack; negative if unknown."""
+        self._battery = remaining_fraction if _finite(remaining_fraction) else -1.0
+
+    # ------------------------------------------------------------------ every tick
     def update(self, est: StateEstimate) -> Reference | None:
         """Advance the navigation state; the Reference to track, or None (motors idle)."""
         dt = 0.0 if self._last_us is None else (est.time_us - self._last_us) * 1e-6
@@ -146,26 +374,330 @@ class Commander:
         self.est = est
         if not self.flying or dt <= 0.0:
             return None
-        p = self.params.get
-        xy = AxisLimits(p("MPC_XY_VEL_MAX"), p("MPC_ACC_HOR"))
-        up = AxisLimits(p("MPC_Z_VEL_MAX_UP"), p("MPC_ACC_HOR"))
-        down = p("MPC_Z_VEL_MAX_DN")
-        if self.nav is NavState.LAND:
-            down = p("MPC_LAND_SPEED")
-            hd = self.home_ned[2]
-            self.target_ned = (self.tracker.pos[0], self.tracker.pos[1], hd + MAX_LAND_REF_BELOW_M)
-            height = hd - est.pos_ned_m[2]
-            if height < LANDED_ALT_M and abs(est.vel_ned_m_s[2]) < LANDED_SPEED_M_S:
-                self._landed_for_s += dt
-            else:
-                self._landed_for_s = 0.0
-            if self._landed_for_s >= LANDED_TIME_S:
-                self.landed = True
-                self.notify(6, "Landing detected")
-                self.disarm()
+        self._check_failsafes(est)
+        lim = self._limits()
+        if self.nav is NavState.MISSION:
+            self._mission_step(est, dt)
+        elif self.nav is NavState.RTL:
+            self._rtl_step(est)
+        if not self.flying:
+            return None
+        if self._landing:
+            if self._land_step(est, dt, lim):
                 return None
-        self.tracker.step(self.target_ned, xy, up, down, dt)
-        if self.nav is NavState.TAKEOFF and self.tracker.pos == self.target_ned:
-            self.nav = NavState.HOLD
+        self.tracker.step(self.target_ned, lim, dt)
+        p = self.params.get
+        self.yaw.step(self.yaw_sp, math.radians(p("MC_YAWRATE_MAX")), math.radians(YAW_ACC_DEG_S2), dt)
+        if self.nav is NavState.TAKEOFF and self.tracker.arrived(self.target_ned):
+            self.nav = NavState.LOITER
             self.notify(6, "Takeoff complete, holding")
-        return Reference(self.tracker.pos, self.tracker.vel, self.tracker.acc, self.yaw_sp, 0.0)
+        return Reference(self.tracker.pos, self.tracker.vel, self.tracker.acc, self.yaw.yaw, self.yaw.rate)
+
+    # ------------------------------------------------------------------ internals: motion
+    def _limits(self) -> PathLimits:
+        p = self.params.get
+        vmax = p("MPC_XY_VEL_MAX") * SPEED_MARGIN
+        cruise = vmax if self._cruise_m_s is None else min(self._cruise_m_s, vmax)
+        down = p("MPC_Z_VEL_MAX_DN")
+        if self._landing and self.home_ned is not None and \
+                self.home_ned[2] - self.tracker.pre_pos[2] < LAND_SLOW_ALT_M:
+            down = p("MPC_LAND_SPEED")
+        return PathLimits(cruise, p("MPC_Z_VEL_MAX_UP"), down, p("MPC_ACC_HOR"), vmax)
+
+    def _stop_point(self):
+        return self.tracker.stopping_point(self.params.get("MPC_ACC_HOR"))
+
+    def _lift_off(self):
+        """From the ground: the reference starts where the vehicle is. Returns that point."""
+        est = self.est
+        if self.nav is NavState.IDLE:
+            start = est.pos_ned_m if est is not None else self.home_ned
+            self.tracker.reset(start)
+            self.yaw.reset(est.euler_rad[2] if est is not None else self.yaw_sp)
+            self.yaw_sp = self.yaw.yaw
+            self.landed = False
+            return start
+        return self.tracker.pre_pos
+
+    def _start_landing(self, ne) -> None:
+        self._landing = True
+        self._landed_for_s = 0.0
+        self._land_ne = (ne[0], ne[1])
+
+    def _land_step(self, est: StateEstimate, dt: float, lim: PathLimits) -> bool:
+        """Move over the landing spot, then descend; True (and disarmed) at touchdown."""
+        hd = self.home_ned[2]
+        n, e = self._land_ne
+        over = math.hypot(n - self.tracker.pre_pos[0], e - self.tracker.pre_pos[1]) < LAND_ALIGN_M
+        self.target_ned = (n, e, hd + MAX_LAND_REF_BELOW_M if over else self.tracker.pre_pos[2])
+        height = hd - est.pos_ned_m[2]
+        if over and height < LANDED_ALT_M and abs(est.vel_ned_m_s[2]) < LANDED_SPEED_M_S:
+            self._landed_for_s += dt
+        else:
+            self._landed_for_s = 0.0
+        if self._landed_for_s < LANDED_TIME_S:
+            return False
+        self.landed = True
+        self.notify(6, "Landing detected")
+        if self.nav is NavState.MISSION and self._item is not None:
+            self._reach(self._item.seq)
+            self._finish_mission(loiter=False)
+        elif self.nav is NavState.RTL and self._rtl_mission_seq is not None:
+            self._reach(self._rtl_mission_seq)
+            self._rtl_mission_seq = None
+        self.disarm()
+        return True
+
+    # ------------------------------------------------------------------ internals: RTL
+    def _start_rtl(self) -> None:
+        est = self.est
+        hd = self.home_ned[2]
+        height = hd - (est.pos_ned_m[2] if est is not None else self.tracker.pre_pos[2])
+        alt = self.params.get("RTL_RETURN_ALT")
+        fence_v = self._param_or_zero("GF_MAX_VER_DIST")
+        if fence_v > 0.0:
+            alt = min(alt, fence_v - RTL_BELOW_FENCE_M)
+        self._rtl_alt_d = hd - max(height, alt)
+        self._landing = False
+        self._rtl_phase = "climb"
+        n, e, _ = self._stop_point()
+        self.target_ned = (n, e, self._rtl_alt_d)
+        self.nav = NavState.RTL
+
+    def _rtl_step(self, est: StateEstimate) -> None:
+        hn, he, hd = self.home_ned
+        if self._rtl_phase == "climb":
+            if self.tracker.pre_distance(self.target_ned) < 0.05 and \
+                    abs(est.pos_ned_m[2] - self._rtl_alt_d) < ALT_ACC_RAD_M:
+                self._rtl_phase = "return"
+                self.target_ned = (hn, he, self._rtl_alt_d)
+        elif self._rtl_phase == "return":
+            self.target_ned = (hn, he, self._rtl_alt_d)
+            if self.tracker.pre_distance(self.target_ned) < 0.05 and \
+                    math.hypot(est.pos_ned_m[0] - hn, est.pos_ned_m[1] - he) < self.params.get("NAV_ACC_RAD"):
+                self._rtl_phase = "land"
+                self._start_landing((hn, he))
+                self.notify(6, "RTL: landing at home")
+
+    # ------------------------------------------------------------------ internals: missions
+    def _set_mission_state(self, state: int) -> None:
+        m = self.missions
+        if m is None:
+            return
+        if hasattr(m, "mission_state"):
+            m.mission_state = state
+        if hasattr(m, "mission_mode"):
+            m.mission_mode = MISSION_MODE_IN_MISSION if self.nav is NavState.MISSION else MISSION_MODE_SUSPENDED
+
+    def _leave_mission(self) -> None:
+        """Any mode change away from MISSION pauses a started mission."""
+        self._rtl_mission_seq = None
+        if self.nav is NavState.MISSION:
+            self.nav = NavState.LOITER
+            self._item, self._item_phase = None, ""
+            if getattr(self.missions, "mission_state", None) == MS_ACTIVE:
+                self._set_mission_state(MS_PAUSED)
+            else:
+                self._set_mission_state(getattr(self.missions, "mission_state", MS_NOT_STARTED))
+
+    def _on_mission_changed(self, mission) -> None:
+        self._jumps = {}
+        if self.nav is NavState.MISSION:
+            if mission:
+                self._enter_item(self.missions.current)
+            else:
+                self.hold()
+                self.notify(4, "Mission cleared: holding")
+
+    def _on_current_set(self, seq: int) -> None:
+        if self.nav is not NavState.MISSION and getattr(self.missions, "mission_state", None) == MS_COMPLETE:
+            self._set_mission_state(MS_PAUSED)
+        if self.nav is NavState.MISSION and self._item_phase != "climb":
+            self._enter_item(seq)
+
+    def _reach(self, seq: int) -> None:
+        """MISSION_ITEM_REACHED(seq). The mission service announces one item per tick, so the
+        executor reaches at most one item per tick (a DO_ item after a waypoint waits one tick)."""
+        self.missions.item_reached(seq)
+        self._reached_us = self._last_us
+
+    def _item_ned(self, it):
+        """An item's position in the NED frame; missing coordinates keep the current target's."""
+        est = self.est
+        n, e, d = self.tracker.pre_pos
+        x, y, z = it.x, it.y, it.z
+        if it.frame == FRAME_LOCAL_NED:
+            return (x if _finite(x) else n, y if _finite(y) else e, z if _finite(z) else d)
+        origin = est.origin if est is not None else None
+        if origin is not None and _finite(x) and _finite(y) and (x, y) != (0.0, 0.0):
+            n, e, _ = geodetic_to_ned(x, y, 0.0, origin)
+        if _finite(z):
+            if it.frame in AMSL_FRAMES:
+                d = (origin[2] if origin is not None else 0.0) - z
+            else:
+                d = self.home_ned[2] - z
+        return n, e, d
+
+    def _enter_item(self, seq: int) -> None:
+        """Make ``seq`` the item flown; DO_ items run at once. Ends the mission past the last item."""
+        m = self.missions
+        items = m.mission
+        for _ in range(2 * len(items) + 2):          # a DO_JUMP loop without NAV items stops here
+            if not 0 <= seq < len(items):
+                self._finish_mission(loiter=True)
+                return
+            m.set_current(seq)
+            it = items[seq]
+            if it.command in (CMD_DO_CHANGE_SPEED, CMD_DO_JUMP) and self._reached_us == self._last_us:
+                self._item, self._item_phase = it, "next"        # run it at the next tick
+                return
+            if it.command == CMD_DO_CHANGE_SPEED:
+                speed = it.params[1]
+                if _finite(speed) and speed > 0:
+                    self.change_speed(speed)
+                elif _finite(speed) and speed == -2:
+                    self.change_speed(math.nan)
+                self._reach(seq)
+                seq += 1
+                continue
+            if it.command == CMD_DO_JUMP:
+                target, repeat = it.params[0], it.params[1]
+                done = self._jumps.get(seq, 0)
+                if _finite(target) and (not _finite(repeat) or repeat < 0 or done < repeat):
+                    self._jumps[seq] = done + 1
+                    seq = int(target)
+                    continue
+                self._reach(seq)
+                seq += 1
+                continue
+            break
+        else:
+            self.notify(4, "Mission: DO_JUMP loop without a position, holding")
+            self.hold()
+            return
+        self._item, self._item_phase = it, "fly"
+        self._yaw_wanted = False
+        if it.command == CMD_RTL:
+            self.nav = NavState.LOITER          # leave MISSION for RTL (PX4 shows AUTO.RTL)
+            self._set_mission_state(MS_COMPLETE)
+            self._item = None
+            self._start_rtl()
+            self._rtl_mission_seq = it.seq
+            self.notify(6, "Mission: returning to launch")
+            return
+        n, e, d = self._item_ned(it)
+        if it.command == CMD_TAKEOFF:
+            pn, pe, _ = self.tracker.pre_pos
+            n, e = pn, pe                        # PX4 climbs straight up
+            if d > self.tracker.pre_pos[2]:      # already above the item's altitude
+                d = self.tracker.pre_pos[2]
+        if it.command == CMD_LAND:
+            self._item_phase = "land"
+            self._start_landing((n, e))
+            return
+        self.target_ned = (n, e, d)
+        if it.command == CMD_WAYPOINT and _finite(it.params[3]):
+            self.yaw_sp = wrap_pi(math.radians(it.params[3]))
+            self._yaw_wanted = True
+
+    def _item_reached(self, est: StateEstimate) -> bool:
+        it = self._item
+        radius = it.params[1] if it.command == CMD_WAYPOINT and _finite(it.params[1]) and it.params[1] > 0 \
+            else self.params.get("NAV_ACC_RAD")
+        t = self.target_ned
+        pos = est.pos_ned_m
+        if self.tracker.pre_distance(t) > min(radius, 0.5):
+            return False
+        if math.hypot(pos[0] - t[0], pos[1] - t[1]) > radius or abs(pos[2] - t[2]) > ALT_ACC_RAD_M:
+            return False
+        return not self._yaw_wanted or self.yaw.arrived(self.yaw_sp, math.radians(12.0))   # PX4 MIS_YAW_ERR
+
+    def _mission_step(self, est: StateEstimate, dt: float) -> None:
+        m = self.missions
+        if self._item_phase == "climb":
+            if self.tracker.arrived(self.target_ned, tol_m=0.3, tol_vel_m_s=0.3):
+                self._enter_item(m.current)
+            return
+        it = self._item
+        if self._item_phase == "next":
+            self._enter_item(it.seq)
+            return
+        if it is None or self._item_phase in ("land", "loiter"):
+            return
+        if self._item_phase == "fly":
+            if not self._item_reached(est):
+                return
+            if it.command == CMD_LOITER_UNLIM:
+                self._item_phase = "loiter"          # stays on this item until told otherwise
+                return
+            hold_s = it.params[0] if it.command in (CMD_WAYPOINT, CMD_LOITER_TIME) and _finite(it.params[0]) \
+                else 0.0
+            self._hold_until_us = est.time_us + round(max(hold_s, 0.0) * 1e6)
+            self._item_phase = "hold"
+        if self._item_phase == "hold" and est.time_us >= self._hold_until_us:
+            self._reach(it.seq)
+            self._enter_item(it.seq + 1)
+
+    def _finish_mission(self, loiter: bool) -> None:
+        self._set_mission_state(MS_COMPLETE)
+        self._item, self._item_phase = None, ""
+        if loiter:
+            self.nav = NavState.LOITER
+            self.target_ned = self._stop_point()
+            self._set_mission_state(MS_COMPLETE)
+            self.notify(6, "Mission finished, loitering")
+
+    # ------------------------------------------------------------------ internals: failsafes
+    def _param_or_zero(self, name: str) -> float:
+        try:
+            return float(self.params.get(name))
+        except (KeyError, ValueError):
+            return 0.0
+
+    def _trigger(self, why: str, action: NavState, severity: int = 2) -> None:
+        self.failsafe = why
+        if action is NavState.LAND:
+            if self.nav is not NavState.LAND:
+                self._leave_mission()
+                self._start_landing(self._stop_point()[:2])
+                self.nav = NavState.LAND
+            self.notify(severity, f"Failsafe: {why}, landing")
+        else:
+            if self.nav not in (NavState.RTL, NavState.LAND):
+                self._leave_mission()
+                self._start_rtl()
+            self.notify(severity, f"Failsafe: {why}, returning to launch")
+
+    def _check_failsafes(self, est: StateEstimate) -> None:
+        p = self.params.get
+        now = est.time_us
+        # GCS link loss
+        if self._gcs_link_up and not self._link_lost and \
+                now - self._last_gcs_us > p("COM_DL_LOSS_T") * 1_000_000:
+            self._link_lost = True
+            self._trigger("GCS link lost", NavState.RTL)
+        # battery (debounced)
+        b = self._battery
+        crit = 0.0 <= b < p("BAT_CRIT_THR")
+        low = 0.0 <= b < p("BAT_LOW_THR")
+        self._battery_crit_since = (self._battery_crit_since if self._battery_crit_since is not None else now) \
+            if crit else None
+        self._battery_low_since = (self._battery_low_since if self._battery_low_since is not None else now) \
+            if low else None
+        debounce = BATTERY_DEBOUNCE_S * 1_000_000
+        if crit and self._battery_level < 2 and now - self._battery_crit_since >= debounce:
+            self._battery_level = 2
+            self._trigger(f"battery critical ({b * 100:.0f} %)", NavState.LAND, severity=1)
+        elif low and self._battery_level < 1 and now - self._battery_low_since >= debounce:
+            self._battery_level = 1
+            self._trigger(f"battery low ({b * 100:.0f} %)", NavState.RTL)
+        # geofence: distance and height from home
+        gh, gv = self._param_or_zero("GF_MAX_HOR_DIST"), self._param_or_zero("GF_MAX_VER_DIST")
+        hn, he, hd = self.home_ned
+        n, e, d = est.pos_ned_m
+        out = (gh > 0.0 and math.hypot(n - hn, e - he) > gh) or (gv > 0.0 and hd - d > gv)
+        if out and not self._fence_breached:
+            self._fence_breached = True
+            self._trigger("geofence breached", NavState.RTL)
+        elif not out:
+            self._fence_breached = False

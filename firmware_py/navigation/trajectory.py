@@ -1,9 +1,9 @@
-"""Smooth references: position, velocity and acceleration toward a target, within limits.
+"""Smooth references for the controller: position, velocity and acceleration toward a target.
 
-Per axis, a velocity- and acceleration-limited approach (a trapezoidal velocity
-profile that brakes in time, v = sqrt(2 a |e|) near the target), so the
-controller gets x_r, x_r' and x_r'' (the ISMC needs all three). Speed limits
-default to the inspection limits of seed 000 sec. 5.1.2 (<= 4 m/s).
+The ISMC needs x_r, x_r' and x_r''; the state-feedback law uses the acceleration as feed-forward.
+`PathTracker` flies a straight line in 3-D within speed, climb, descent and acceleration limits
+(defaults: the inspection limits of seed 000 sec. 5.1.2, <= 4 m/s) with a continuous
+acceleration; `YawTracker` turns the heading within MC_YAWRATE_MAX.
 """
 from __future__ import annotations
 
@@ -11,67 +11,168 @@ import math
 from dataclasses import dataclass
 
 
+# ---------------------------------------------------------------------------------------------
+# 3-D straight-line references (missions, RTL, hold) and the yaw reference.
+#
+# Two stages, so the output is smooth and never beyond the limits:
+#  1. a "pre-reference" p*(t): a point that moves toward the target along the straight line at
+#     speed min(v_lim(direction), sqrt(2 a L), L/dt) (L: distance left), its velocity changing by
+#     at most a*dt per tick (vector norm), so |v*| <= v_lim and |dv*/dt| <= a. A moving point
+#     whose target changes turns with |a| <= a (no kink in the path velocity).
+#  2. a critically damped second-order filter  p'' = w^2 (p* - p) - 2 w p'.  Its impulse response
+#     w^2 t e^(-w t) is positive with unit area, so the output velocity and acceleration are
+#     weighted averages of p*'s: |v| <= v_lim and |a| <= a still hold, and the acceleration
+#     becomes continuous (jerk <= w a / e), which keeps the attitude reference (tilt ~ a / g)
+#     free of steps and the body rates low (seed 000 sec. 5.1.2: <= 75 deg/s).
+# The filter lags by 2 / w; "arrived" means the output is at the target and at rest.
+# ---------------------------------------------------------------------------------------------
+
+SMOOTH_W_RAD_S = 4.0        # filter bandwidth: lag 0.5 s, jerk <= 1.5 a
+SNAP_DIST_M = 1e-3          # the pre-reference snaps onto its target within this...
+SNAP_SPEED_M_S = 0.1        # ...and below this speed
+
+
 @dataclass
-class AxisLimits:
-    max_vel_m_s: float
-    max_acc_m_s2: float
+class PathLimits:
+    """Speed and acceleration limits of the 3-D reference [m/s, m/s^2] (PX4 MPC_* names)."""
+    xy_vel_m_s: float        # horizontal speed (MPC_XY_VEL_MAX, or the DO_CHANGE_SPEED cruise speed)
+    up_vel_m_s: float        # climb rate (MPC_Z_VEL_MAX_UP)
+    down_vel_m_s: float      # descent rate (MPC_Z_VEL_MAX_DN, MPC_LAND_SPEED when landing)
+    acc_m_s2: float          # acceleration, any direction (MPC_ACC_HOR)
+    max_speed_m_s: float = math.inf   # 3-D speed (seed 000 inspection limit: MPC_XY_VEL_MAX)
 
 
-class AxisTracker:
-    def __init__(self, pos_m: float = 0.0):
-        self.pos = pos_m
-        self.vel = 0.0
-        self.acc = 0.0
-
-    def reset(self, pos_m: float) -> None:
-        self.pos, self.vel, self.acc = pos_m, 0.0, 0.0
-
-    def step(self, target_m: float, lim: AxisLimits, dt_s: float, max_vel_neg: float | None = None) -> None:
-        """Advance one tick toward target. ``max_vel_neg`` limits motion toward -inf separately
-        (NED z: climbing is negative, so up and down speeds can differ)."""
-        e = target_m - self.pos
-        vmax = lim.max_vel_m_s if (e >= 0 or max_vel_neg is None) else max_vel_neg
-        a = lim.max_acc_m_s2
-        # the speed from which we can still stop at the target
-        v_des = math.copysign(min(vmax, math.sqrt(2.0 * a * abs(e))), e)
-        dv = max(-a * dt_s, min(a * dt_s, v_des - self.vel))
-        self.acc = dv / dt_s
-        self.pos += (self.vel + 0.5 * dv) * dt_s
-        self.vel += dv
-        if abs(e) < 1e-4 and abs(self.vel) < 1e-3:
-            self.pos, self.vel, self.acc = target_m, 0.0, 0.0
+def _norm(v) -> float:
+    return math.sqrt(sum(x * x for x in v))
 
 
-class PositionTracker:
-    """Three axis trackers in NED; the horizontal ones share a speed limit along the path."""
+def direction_speed_limit(u, lim: PathLimits) -> float:
+    """The largest speed along unit vector ``u`` (NED) that respects every limit."""
+    s = lim.max_speed_m_s
+    h = math.hypot(u[0], u[1])
+    if h > 1e-9:
+        s = min(s, lim.xy_vel_m_s / h)
+    if u[2] < -1e-9:
+        s = min(s, lim.up_vel_m_s / -u[2])
+    elif u[2] > 1e-9:
+        s = min(s, lim.down_vel_m_s / u[2])
+    return max(s, 0.0)
 
-    def __init__(self):
-        self.axes = [AxisTracker(), AxisTracker(), AxisTracker()]
+
+class PathTracker:
+    """Smooth straight-line reference toward a 3-D target (NED): pos, vel, acc for the controller."""
+
+    def __init__(self, pos_ned_m=(0.0, 0.0, 0.0), w_rad_s: float = SMOOTH_W_RAD_S):
+        self.w = w_rad_s
+        self.reset(pos_ned_m)
 
     def reset(self, pos_ned_m) -> None:
-        for ax, p in zip(self.axes, pos_ned_m):
-            ax.reset(p)
+        """Start at rest at ``pos_ned_m`` (both stages)."""
+        self.pre_pos = [float(x) for x in pos_ned_m]
+        self.pre_vel = [0.0, 0.0, 0.0]
+        self._pos = list(self.pre_pos)
+        self._vel = [0.0, 0.0, 0.0]
+        self._acc = [0.0, 0.0, 0.0]
 
-    def step(self, target_ned_m, xy: AxisLimits, up: AxisLimits, down_vel_m_s: float, dt_s: float) -> None:
-        dn = target_ned_m[0] - self.axes[0].pos
-        de = target_ned_m[1] - self.axes[1].pos
-        dist = math.hypot(dn, de)
-        # split the horizontal limits along the direction of travel so the path is straight
-        cn, ce = (abs(dn) / dist, abs(de) / dist) if dist > 1e-6 else (1.0, 1.0)
-        self.axes[0].step(target_ned_m[0], AxisLimits(xy.max_vel_m_s * cn, xy.max_acc_m_s2 * cn), dt_s)
-        self.axes[1].step(target_ned_m[1], AxisLimits(xy.max_vel_m_s * ce, xy.max_acc_m_s2 * ce), dt_s)
-        # NED z: down is positive; up (negative) uses the climb limit
-        self.axes[2].step(target_ned_m[2], AxisLimits(down_vel_m_s, up.max_acc_m_s2), dt_s,
-                          max_vel_neg=up.max_vel_m_s)
+    def step(self, target_ned_m, lim: PathLimits, dt_s: float) -> None:
+        if dt_s <= 0.0:
+            return
+        p, v = self.pre_pos, self.pre_vel
+        e = [t - x for t, x in zip(target_ned_m, p)]
+        dist = _norm(e)
+        a = lim.acc_m_s2
+        if dist > 1e-9:
+            u = [x / dist for x in e]
+            speed = min(direction_speed_limit(u, lim), math.sqrt(2.0 * a * dist), dist / dt_s)
+            v_des = [x * speed for x in u]
+        else:
+            v_des = [0.0, 0.0, 0.0]
+        dv = [d - x for d, x in zip(v_des, v)]
+        n = _norm(dv)
+        if n > a * dt_s:
+            dv = [x * a * dt_s / n for x in dv]
+        v_new = [x + d for x, d in zip(v, dv)]
+        p_new = [x + 0.5 * (v0 + v1) * dt_s for x, v0, v1 in zip(p, v, v_new)]
+        if _norm([t - x for t, x in zip(target_ned_m, p_new)]) < SNAP_DIST_M and _norm(v_new) < SNAP_SPEED_M_S:
+            p_new, v_new = [float(t) for t in target_ned_m], [0.0, 0.0, 0.0]
+        self.pre_pos, self.pre_vel = p_new, v_new
+        # critically damped smoothing filter (semi-implicit Euler)
+        w = self.w
+        for i in range(3):
+            acc = w * w * (p_new[i] - self._pos[i]) - 2.0 * w * self._vel[i]
+            self._vel[i] += acc * dt_s
+            self._pos[i] += self._vel[i] * dt_s
+            self._acc[i] = acc
+
+    def pre_distance(self, target_ned_m) -> float:
+        """How far the pre-reference still is from ``target_ned_m`` [m]."""
+        return _norm([t - x for t, x in zip(target_ned_m, self.pre_pos)])
+
+    def arrived(self, target_ned_m, tol_m: float = 0.02, tol_vel_m_s: float = 0.05) -> bool:
+        """The output reference is at ``target_ned_m`` and (nearly) at rest."""
+        return _norm([t - x for t, x in zip(target_ned_m, self._pos)]) < tol_m and _norm(self._vel) < tol_vel_m_s
+
+    def stopping_point(self, acc_m_s2: float):
+        """Where the pre-reference comes to rest if it brakes now at ``acc_m_s2`` (a hold target)."""
+        s = _norm(self.pre_vel)
+        if s < 1e-9:
+            return tuple(self.pre_pos)
+        k = s / (2.0 * acc_m_s2)
+        return tuple(x + v * k for x, v in zip(self.pre_pos, self.pre_vel))
 
     @property
     def pos(self):
-        return tuple(a.pos for a in self.axes)
+        return tuple(self._pos)
 
     @property
     def vel(self):
-        return tuple(a.vel for a in self.axes)
+        return tuple(self._vel)
 
     @property
     def acc(self):
-        return tuple(a.acc for a in self.axes)
+        return tuple(self._acc)
+
+
+def wrap_pi(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class YawTracker:
+    """Yaw reference toward a heading: rate <= max_rate (MC_YAWRATE_MAX), acceleration <= max_acc,
+    the shorter way round, then the same smoothing filter (rate and acceleration stay bounded)."""
+
+    def __init__(self, yaw_rad: float = 0.0, w_rad_s: float = SMOOTH_W_RAD_S):
+        self.w = w_rad_s
+        self.reset(yaw_rad)
+
+    def reset(self, yaw_rad: float) -> None:
+        self.pre, self.pre_rate = yaw_rad, 0.0
+        self._yaw, self._rate = yaw_rad, 0.0
+
+    def step(self, target_rad: float, max_rate_rad_s: float, max_acc_rad_s2: float, dt_s: float) -> None:
+        if dt_s <= 0.0:
+            return
+        e = wrap_pi(target_rad - self.pre)
+        a = max_acc_rad_s2
+        rate_des = math.copysign(min(max_rate_rad_s, math.sqrt(2.0 * a * abs(e)), abs(e) / dt_s), e)
+        dr = max(-a * dt_s, min(a * dt_s, rate_des - self.pre_rate))
+        r_new = self.pre_rate + dr
+        self.pre += 0.5 * (self.pre_rate + r_new) * dt_s
+        self.pre_rate = r_new
+        if abs(wrap_pi(target_rad - self.pre)) < 1e-4 and abs(r_new) < 0.02:
+            self.pre, self.pre_rate = self.pre + wrap_pi(target_rad - self.pre), 0.0
+        w = self.w
+        acc = w * w * (self.pre - self._yaw) - 2.0 * w * self._rate
+        self._rate += acc * dt_s
+        self._yaw += self._rate * dt_s
+
+    def arrived(self, target_rad: float, tol_rad: float = math.radians(2.0)) -> bool:
+        return abs(wrap_pi(target_rad - self._yaw)) < tol_rad
+
+    @property
+    def yaw(self) -> float:
+        return wrap_pi(self._yaw)
+
+    @property
+    def rate(self) -> float:
+        return self._rate

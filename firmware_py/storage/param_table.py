@@ -115,8 +115,11 @@ TABLE: tuple[Param, ...] = (
     _r("ISMC_PHI_POS", 61, 0.2, 1e-3, 10.0, "m/s", "ISMC boundary-layer width, position and altitude"),
     _r("ISMC_LAM_YAW", 62, 5.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, yaw"),
     _r("ISMC_K_YAW", 63, 2.0, 0.0, 100.0, "rad/s^2", "ISMC switching gain, yaw"),
+    # Geofence (PX4 names): a breach starts RTL.
+    _r("GF_MAX_HOR_DIST", 64, 0.0, 0.0, 10000.0, "m", "Geofence: maximum distance from home (0: off)"),
+    _r("GF_MAX_VER_DIST", 65, 0.0, 0.0, 10000.0, "m", "Geofence: maximum height above home (0: off)"),
 )
-NEXT_KEY = 64
+NEXT_KEY = 66
 RETIRED_KEYS: frozenset[int] = frozenset()
 
 

@@ -1,0 +1,74 @@
+"""The parameter protocol: list (paced, with count and index), read by name or index, set with
+range check and a PARAM_VALUE echo of the row's type also when refused, bytewise INT32."""
+import struct
+
+import pytest
+
+from quadsitl_common.mavlink_udp import mavlink as M
+from tests.firmware_py.gcs.test_services_fakes import Bench, of_type
+
+
+@pytest.fixture
+def b():
+    return Bench()
+
+
+def as_int(wire: float) -> int:
+    return struct.unpack("<i", struct.pack("<f", wire))[0]
+
+
+def test_list_is_paced_and_complete_with_count_and_index(b):
+    b.send(b.client.param_request_list_encode(1, 1))
+    first = of_type(b.tick(), "PARAM_VALUE")
+    assert 0 < len(first) < b.params.count                          # not all in one tick
+    values = list(first)
+    for _ in range(50):
+        values += of_type(b.tick(), "PARAM_VALUE")
+    assert sorted(v.param_index for v in values) == list(range(b.params.count))
+    assert {v.param_count for v in values} == {b.params.count}
+
+
+def test_read_by_name_and_by_index(b):
+    b.send(b.client.param_request_read_encode(1, 1, b"MIS_TAKEOFF_ALT", -1))
+    (v,) = of_type(b.tick(), "PARAM_VALUE")
+    assert (v.param_id, v.param_value, v.param_type) == ("MIS_TAKEOFF_ALT", 2.5, M.MAV_PARAM_TYPE_REAL32)
+    b.send(b.client.param_request_read_encode(1, 1, b"", v.param_index))
+    assert of_type(b.tick(), "PARAM_VALUE")[0].param_id == "MIS_TAKEOFF_ALT"
+
+
+def test_int32_is_encoded_bytewise(b):
+    b.send(b.client.param_request_read_encode(1, 1, b"COM_DL_LOSS_T", -1))
+    (v,) = of_type(b.tick(), "PARAM_VALUE")
+    assert v.param_type == M.MAV_PARAM_TYPE_INT32 and as_int(v.param_value) == 10
+
+
+def test_set_in_range_is_echoed_on_every_link(b):
+    b.send(b.client.param_set_encode(1, 1, b"MPC_XY_VEL_MAX", 3.0, M.MAV_PARAM_TYPE_REAL32))
+    b.tick()
+    for link in b.links:
+        assert any(b"MPC_XY_VEL_MAX" in d for d in link.sent)
+    assert b.params.get("MPC_XY_VEL_MAX") == 3.0
+
+
+def test_set_out_of_range_is_refused_with_the_old_value_echoed_and_a_reason(b):
+    b.send(b.client.param_set_encode(1, 1, b"MPC_XY_VEL_MAX", 99.0, M.MAV_PARAM_TYPE_REAL32))
+    out = b.tick()
+    (v,) = of_type(out, "PARAM_VALUE")
+    assert (v.param_value, v.param_type) == (4.0, M.MAV_PARAM_TYPE_REAL32)
+    assert "maximum" in of_type(out, "STATUSTEXT")[0].text
+
+
+def test_int_set_bytewise_and_refused_int_echo_keeps_its_type(b):
+    wire = struct.unpack("<f", struct.pack("<i", 30))[0]
+    b.send(b.client.param_set_encode(1, 1, b"COM_DL_LOSS_T", wire, M.MAV_PARAM_TYPE_INT32))
+    (v,) = of_type(b.tick(), "PARAM_VALUE")
+    assert as_int(v.param_value) == 30 and b.params.get("COM_DL_LOSS_T") == 30
+    b.send(b.client.param_set_encode(1, 1, b"COM_DL_LOSS_T", struct.unpack("<f", struct.pack("<i", 1))[0],
+                                     M.MAV_PARAM_TYPE_INT32))
+    (v,) = of_type(b.tick(), "PARAM_VALUE")
+    assert v.param_type == M.MAV_PARAM_TYPE_INT32 and as_int(v.param_value) == 30
+
+
+def test_params_for_another_component_are_ignored(b):
+    b.send(b.client.param_request_read_encode(1, 100, b"MIS_TAKEOFF_ALT", -1))
+    assert of_type(b.tick(), "PARAM_VALUE") == []

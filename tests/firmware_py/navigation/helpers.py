@@ -1,0 +1,125 @@
+"""A perfect-tracking vehicle for navigator tests: the estimate follows the reference (with an
+optional lag), so the Commander's logic is tested without the plant or a controller."""
+from __future__ import annotations
+
+import math
+
+from firmware_py.messages import StateEstimate
+from firmware_py.navigation.commander import Commander
+from firmware_py.storage.mission_store import MissionItem
+from firmware_py.storage.param_table import TABLE
+
+ORIGIN = (-15.7939, -47.8828, 1172.0)
+DT_US = 2500                      # 400 Hz
+
+
+class FakeParams:
+    def __init__(self, **overrides):
+        self.values = {p.name: p.default for p in TABLE}
+        for k, v in overrides.items():
+            assert k in self.values, k
+            self.values[k] = v
+
+    def get(self, name):
+        return self.values[name]
+
+
+class FakeMissions:
+    """The navigator API of gcs.missions.MissionService, recording what the navigator did."""
+
+    def __init__(self, items=()):
+        self._mission = tuple(items)
+        self._current = 0
+        self.reached: list[int] = []
+        self.mission_state = 2
+        self.mission_mode = 2
+        self.on_mission_changed = None
+        self.on_current_set = None
+
+    @property
+    def mission(self):
+        return self._mission
+
+    @property
+    def current(self):
+        return self._current
+
+    def set_current(self, seq):
+        if not 0 <= seq < len(self._mission):
+            return False
+        self._current = seq
+        return True
+
+    def item_reached(self, seq):
+        self.reached.append(seq)
+
+    def replace(self, items):
+        self._mission, self._current, self.mission_state = tuple(items), 0, 2
+        if self.on_mission_changed:
+            self.on_mission_changed(self._mission)
+
+
+def item(seq, command, x=0.0, y=0.0, z=0.0, frame=6, p1=0.0, p2=0.0, p3=0.0, p4=math.nan):
+    """A MissionItem from degrees (global frames) or metres (LOCAL_NED)."""
+    scale = 1e4 if frame == 1 else (1.0 if frame == 2 else 1e7)
+    return MissionItem(seq, frame, command, (p1, p2, p3, p4), round(x * scale), round(y * scale), z)
+
+
+def ll(n_m, e_m):
+    """Latitude, longitude of a point n_m north, e_m east of ORIGIN."""
+    from quadsitl_common.geodesy import ned_to_geodetic
+    lat, lon, _ = ned_to_geodetic(n_m, e_m, 0.0, ORIGIN)
+    return lat, lon
+
+
+class SimVehicle:
+    """Drives a Commander: each tick the estimate moves to the reference (first-order lag tau_s)."""
+
+    def __init__(self, commander: Commander, tau_s: float = 0.0):
+        self.cmd = commander
+        self.t_us = 0
+        self.pos = [0.0, 0.0, 0.0]
+        self.vel = [0.0, 0.0, 0.0]
+        self.yaw = 0.0
+        self.tau = tau_s
+        self.refs = []            # (t_s, Reference)
+        self.texts: list[str] = []
+
+    def estimate(self):
+        return StateEstimate(self.t_us, tuple(self.pos), tuple(self.vel), (0.0, 0.0, self.yaw),
+                             (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), ORIGIN, True)
+
+    def step(self):
+        ref = self.cmd.update(self.estimate())
+        self.t_us += DT_US
+        dt = DT_US * 1e-6
+        if ref is not None:
+            self.refs.append((self.t_us * 1e-6, ref))
+            if self.tau <= 0:
+                new = list(ref.pos_ned_m)
+            else:
+                k = dt / self.tau
+                new = [p + k * (r - p) for p, r in zip(self.pos, ref.pos_ned_m)]
+            new[2] = min(new[2], 0.0)          # the ground
+            self.vel = [(a - b) / dt for a, b in zip(new, self.pos)]
+            self.pos = new
+            self.yaw = ref.yaw_rad
+        else:
+            self.vel = [0.0, 0.0, 0.0]
+        return ref
+
+    def run(self, seconds, until=None):
+        for _ in range(round(seconds * 1e6 / DT_US)):
+            self.step()
+            if until is not None and until():
+                return True
+        return False
+
+
+def make(missions=None, tau_s=0.0, **params):
+    texts = []
+    cmd = Commander(FakeParams(**params), lambda sev, text: texts.append(text), missions=missions)
+    sim = SimVehicle(cmd, tau_s)
+    sim.texts = texts
+    sim.step()          # one estimate so arming has something to check
+    return cmd, sim

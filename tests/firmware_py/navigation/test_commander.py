@@ -1,0 +1,299 @@
+"""The navigator (Commander) on a perfect-tracking vehicle: missions, modes, RTL and failsafes."""
+import math
+
+import pytest
+
+from firmware_py.navigation.commander import NavState, Outcome
+from tests.firmware_py.navigation.helpers import ORIGIN, FakeMissions, item, ll, make
+
+WP, LOITER_UNLIM, LOITER_TIME, RTL, LAND, TAKEOFF, JUMP, SPEED = 16, 17, 19, 20, 21, 22, 177, 178
+
+
+def inspection(n=5, alt=5.0):
+    """Take-off, then n waypoints 20 m apart zig-zagging 10 m east-west."""
+    return [item(0, TAKEOFF, z=alt)] + [item(i, WP, *ll(20.0 * i, 10.0 * (i % 2)), z=alt + i)
+                                        for i in range(1, n + 1)]
+
+
+def speed(v):
+    return math.sqrt(sum(x * x for x in v))
+
+
+def fly_mission(items, seconds=300.0, tau_s=0.3, **params):
+    m = FakeMissions(items)
+    cmd, sim = make(m, tau_s=tau_s, **params)
+    assert cmd.arm().outcome is Outcome.ACCEPTED
+    assert cmd.mission_start().outcome is Outcome.ACCEPTED
+    return m, cmd, sim
+
+
+def test_hold_is_an_alias_of_loiter():
+    assert NavState.HOLD is NavState.LOITER
+
+
+def test_a_waypoint_mission_reaches_every_item_in_order_then_loiters_complete():
+    m, cmd, sim = fly_mission(inspection())
+    assert m.mission_state == 3 and m.mission_mode == 1
+    assert sim.run(200, until=lambda: m.mission_state == 5)
+    assert m.reached == [0, 1, 2, 3, 4, 5]
+    assert cmd.nav is NavState.LOITER and m.mission_mode == 2
+    assert "Mission finished, loitering" in sim.texts
+    n, e, d = sim.pos
+    assert math.hypot(n - 100.0, e - 10.0) < 2.0 and abs(-d - 10.0) < 0.8
+    assert cmd.landed_state() == 2
+
+
+def test_the_reference_respects_speed_acceleration_and_yaw_rate_limits():
+    items = inspection()
+    items[2] = item(2, WP, *ll(40.0, 0.0), z=7.0, p4=90.0)
+    items[4] = item(4, WP, *ll(80.0, 0.0), z=9.0, p4=-170.0)
+    m, cmd, sim = fly_mission(items)
+    assert sim.run(200, until=lambda: m.mission_state == 5)
+    p = cmd.params.values
+    assert max(speed(r.vel_ned_m_s) for _, r in sim.refs) <= 0.9 * p["MPC_XY_VEL_MAX"] + 1e-6
+    assert max(speed(r.accel_ned_m_s2) for _, r in sim.refs) <= p["MPC_ACC_HOR"] + 1e-6
+    assert max(-r.vel_ned_m_s[2] for _, r in sim.refs) <= p["MPC_Z_VEL_MAX_UP"] + 1e-6
+    assert max(abs(r.yaw_rate_rad_s) for _, r in sim.refs) <= math.radians(p["MC_YAWRATE_MAX"]) + 1e-6
+    # the acceleration is continuous: no step bigger than the filter's jerk bound allows per tick
+    acc = [r.accel_ned_m_s2 for _, r in sim.refs]
+    assert max(speed([a - b for a, b in zip(x, y)]) for x, y in zip(acc, acc[1:])) < 0.05
+    assert abs(math.degrees(sim.yaw) - -170.0) < 1.0
+
+
+def test_the_path_between_two_waypoints_is_a_straight_line():
+    items = [item(0, WP, *ll(0.0, 0.0), z=5.0, p1=2.0), item(1, WP, *ll(30.0, 40.0), z=5.0)]
+    m, cmd, sim = fly_mission(items, tau_s=0.0)
+    assert sim.run(200, until=lambda: m.reached == [0, 1])
+    # distance of every reference point from the line (0,0) -> (30,40) once the first item is done
+    legs = [r.pos_ned_m for _, r in sim.refs if math.hypot(*r.pos_ned_m[:2]) > 0.5]
+    worst = max(abs(40.0 * n - 30.0 * e) / 50.0 for n, e, _ in legs)
+    assert worst < 0.05
+
+
+def test_a_waypoint_hold_time_is_waited_before_the_item_counts_as_reached():
+    items = [item(0, TAKEOFF, z=3.0), item(1, WP, *ll(10.0, 0.0), z=3.0, p1=4.0), item(2, WP, *ll(0.0, 0.0), z=3.0)]
+    m, cmd, sim = fly_mission(items)
+    assert sim.run(100, until=lambda: math.hypot(sim.pos[0] - 10.0, sim.pos[1]) < 2.0)
+    t_in = sim.t_us
+    assert sim.run(100, until=lambda: 1 in m.reached)
+    assert sim.t_us - t_in >= 4_000_000
+
+
+def test_do_jump_repeats_its_target_the_given_number_of_times():
+    items = [item(0, TAKEOFF, z=3.0), item(1, WP, *ll(5.0, 0.0), z=3.0), item(2, WP, *ll(0.0, 0.0), z=3.0),
+             item(3, JUMP, frame=2, p1=1.0, p2=2.0), item(4, WP, *ll(0.0, 5.0), z=3.0)]
+    m, cmd, sim = fly_mission(items)
+    assert sim.run(300, until=lambda: m.mission_state == 5)
+    assert m.reached == [0, 1, 2, 1, 2, 1, 2, 3, 4]
+
+
+def test_do_change_speed_limits_the_cruise_speed():
+    items = [item(0, TAKEOFF, z=3.0), item(1, SPEED, frame=2, p1=1.0, p2=1.5, p3=-1.0),
+             item(2, WP, *ll(30.0, 0.0), z=3.0)]
+    m, cmd, sim = fly_mission(items)
+    assert sim.run(200, until=lambda: m.mission_state == 5)
+    assert m.reached == [0, 1, 2]
+    horizontal = [math.hypot(*r.vel_ned_m_s[:2]) for _, r in sim.refs]
+    assert 1.45 < max(horizontal) <= 1.5 + 1e-6
+
+
+def test_local_ned_and_amsl_frames_put_the_waypoints_where_they_say():
+    items = [item(0, TAKEOFF, z=3.0), item(1, WP, 8.0, -6.0, -4.0, frame=1, p1=1.0),
+             item(2, WP, *ll(-5.0, 5.0), z=ORIGIN[2] + 6.0, frame=5, p1=1.0)]
+    m, cmd, sim = fly_mission(items, tau_s=0.0)
+    assert sim.run(100, until=lambda: m.reached == [0, 1])
+    assert math.dist(sim.pos, (8.0, -6.0, -4.0)) < 0.6
+    assert sim.run(100, until=lambda: m.reached == [0, 1, 2])
+    assert math.dist(sim.pos, (-5.0, 5.0, -6.0)) < 0.6
+
+
+def test_a_land_item_lands_at_its_position_and_disarms():
+    items = [item(0, TAKEOFF, z=4.0), item(1, LAND, *ll(6.0, 3.0), z=0.0)]
+    m, cmd, sim = fly_mission(items)
+    seen = set()
+    assert sim.run(200, until=lambda: seen.add(cmd.landed_state()) or not cmd.armed)
+    assert m.reached == [0, 1] and m.mission_state == 5
+    assert math.hypot(sim.pos[0] - 6.0, sim.pos[1] - 3.0) < 0.1
+    assert {3, 2, 4} <= seen and cmd.landed_state() == 1
+
+
+def test_loiter_unlimited_stays_on_its_item_and_loiter_time_waits():
+    items = [item(0, TAKEOFF, z=3.0), item(1, LOITER_TIME, *ll(5.0, 0.0), z=3.0, p1=3.0),
+             item(2, LOITER_UNLIM, *ll(0.0, 5.0), z=3.0)]
+    m, cmd, sim = fly_mission(items)
+    sim.run(120)
+    assert m.reached == [0, 1] and m.current == 2 and m.mission_state == 3
+    assert cmd.nav is NavState.MISSION and math.hypot(sim.pos[0], sim.pos[1] - 5.0) < 0.1
+
+
+def test_mission_start_on_the_ground_without_a_takeoff_item_climbs_first():
+    items = [item(0, WP, *ll(10.0, 0.0), z=4.0)]
+    m, cmd, sim = fly_mission(items, MIS_TAKEOFF_ALT=2.5)
+    assert cmd.landed_state() == 3
+    assert sim.run(10, until=lambda: cmd.landed_state() == 2)
+    assert abs(sim.pos[0]) < 0.01                   # straight up first
+    assert sim.run(100, until=lambda: m.reached == [0])
+
+
+def test_rtl_climbs_to_the_return_altitude_flies_home_lands_and_disarms():
+    m, cmd, sim = fly_mission(inspection(2, alt=4.0), RTL_RETURN_ALT=12.0)
+    assert sim.run(100, until=lambda: m.mission_state == 5)
+    assert cmd.rtl().outcome is Outcome.ACCEPTED and cmd.nav is NavState.RTL
+    assert m.mission_mode == 2
+    top = [0.0]
+    assert sim.run(300, until=lambda: top.__setitem__(0, min(top[0], sim.pos[2])) or not cmd.armed)
+    assert abs(-top[0] - 12.0) < 0.3
+    assert math.hypot(sim.pos[0], sim.pos[1]) < 0.1 and sim.pos[2] == 0.0
+    assert cmd.nav is NavState.IDLE and "Landing detected" in sim.texts
+
+
+def test_rtl_item_returns_and_reports_the_item_reached_at_touchdown():
+    m, cmd, sim = fly_mission(inspection(2, alt=4.0) + [item(3, RTL, frame=2)], RTL_RETURN_ALT=6.0)
+    assert sim.run(300, until=lambda: not cmd.armed)
+    assert m.reached == [0, 1, 2, 3] and m.mission_state == 5
+
+
+def test_link_loss_starts_rtl_after_com_dl_loss_t_only_once_a_gcs_was_seen():
+    m, cmd, sim = fly_mission(inspection(1, alt=3.0), COM_DL_LOSS_T=5)
+    sim.run(20)
+    assert cmd.nav is not NavState.RTL              # no GCS ever: no link-loss failsafe
+    cmd.gcs_heartbeat(sim.t_us)
+    sim.run(6)
+    assert cmd.nav is not NavState.RTL              # one heartbeat is not a connected GCS
+    cmd.gcs_heartbeat(sim.t_us - 1_000_000)
+    cmd.gcs_heartbeat(sim.t_us)
+    sim.run(4.9)
+    assert cmd.nav is not NavState.RTL and cmd.failsafe is None
+    sim.run(0.2)
+    assert cmd.nav is NavState.RTL and cmd.failsafe == "GCS link lost"
+    assert any("GCS link lost" in t for t in sim.texts)
+    cmd.gcs_heartbeat(sim.t_us)
+    assert cmd.failsafe is None and cmd.nav is NavState.RTL   # PX4 keeps returning
+
+
+def test_link_loss_on_the_ground_does_nothing():
+    cmd, sim = make(FakeMissions(), COM_DL_LOSS_T=5)
+    cmd.gcs_heartbeat(0)
+    cmd.arm()
+    sim.run(10)
+    assert cmd.nav is NavState.IDLE and cmd.failsafe is None
+
+
+def test_low_battery_returns_and_critical_battery_lands():
+    m, cmd, sim = fly_mission(inspection(3, alt=4.0))
+    sim.run(15)
+    cmd.battery(0.14)
+    sim.run(1.0)
+    assert cmd.nav is NavState.MISSION              # debounced
+    sim.run(1.5)
+    assert cmd.nav is NavState.RTL and "battery low" in cmd.failsafe
+    assert m.mission_state == 4                     # paused
+    cmd.battery(0.06)
+    sim.run(2.5)
+    assert cmd.nav is NavState.LAND and "battery critical" in cmd.failsafe
+    assert sim.run(100, until=lambda: not cmd.armed)
+
+
+def test_low_battery_blocks_arming():
+    cmd, sim = make()
+    cmd.battery(0.1)
+    assert cmd.arm().outcome is Outcome.DENIED
+
+
+@pytest.mark.parametrize("param, value", [("GF_MAX_HOR_DIST", 30.0), ("GF_MAX_VER_DIST", 7.0)])
+def test_a_geofence_breach_returns_to_launch(param, value):
+    m, cmd, sim = fly_mission(inspection(5, alt=5.0), **{param: value}, RTL_RETURN_ALT=20.0)
+    assert sim.run(200, until=lambda: cmd.nav is NavState.RTL)
+    assert cmd.failsafe == "geofence breached"
+    assert sim.run(300, until=lambda: not cmd.armed)
+    if param == "GF_MAX_VER_DIST":                  # RTL stays under the fence's ceiling
+        assert max(-r.pos_ned_m[2] for _, r in sim.refs) < value + 0.5
+
+
+def test_modes_reposition_and_speed_commands():
+    m = FakeMissions(inspection(2, alt=4.0))
+    cmd, sim = make(m, tau_s=0.2)
+    assert cmd.set_mode(NavState.LOITER).outcome is Outcome.ACCEPTED      # on the ground: taken, no change
+    assert cmd.rtl().outcome is Outcome.DENIED
+    cmd.arm()
+    assert cmd.landed_state() == 1 and cmd.home_geodetic == pytest.approx(ORIGIN)
+    assert cmd.set_mode(NavState.TAKEOFF).outcome is Outcome.ACCEPTED
+    assert cmd.landed_state() == 3
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    lat, lon = ll(10.0, -10.0)
+    assert cmd.reposition(lat, lon, ORIGIN[2] + 6.0, math.radians(45.0)).outcome is Outcome.ACCEPTED
+    sim.run(20)
+    assert math.dist(sim.pos, (10.0, -10.0, -6.0)) < 0.05 and abs(math.degrees(sim.yaw) - 45.0) < 0.5
+    cmd.reposition(math.nan, math.nan, ORIGIN[2] + 3.0, math.nan)          # altitude only
+    sim.run(20)
+    assert math.dist(sim.pos, (10.0, -10.0, -3.0)) < 0.05
+    cmd.change_speed(1.0)
+    assert cmd.set_mode(NavState.MISSION).outcome is Outcome.ACCEPTED and cmd.nav is NavState.MISSION
+    sim.run(5)
+    assert max(math.hypot(*r.vel_ned_m_s[:2]) for _, r in sim.refs[-400:]) <= 1.0 + 1e-6
+    assert cmd.set_mode(NavState.POSCTL).outcome is Outcome.ACCEPTED and cmd.nav is NavState.POSCTL
+    assert m.mission_state == 4
+    assert cmd.set_mission_current(2).outcome is Outcome.ACCEPTED and m.current == 2
+    assert cmd.set_mission_current(9).outcome is Outcome.DENIED
+    cmd.change_speed(math.nan)
+    assert cmd.mission_start().outcome is Outcome.ACCEPTED
+    assert sim.run(100, until=lambda: m.mission_state == 5) and m.reached[-1] == 2
+    assert cmd.set_mode(NavState.LAND).outcome is Outcome.ACCEPTED and cmd.landed_state() == 4
+    assert sim.run(100, until=lambda: not cmd.armed)
+
+
+def test_a_new_mission_while_flying_one_restarts_at_its_current_item():
+    m, cmd, sim = fly_mission(inspection(3, alt=4.0))
+    sim.run(10)
+    m.replace([item(0, WP, *ll(0.0, -10.0), z=4.0)])
+    assert sim.run(100, until=lambda: m.mission_state == 5)
+    assert math.hypot(sim.pos[0], sim.pos[1] + 10.0) < 2.0
+
+
+def test_commander_works_without_a_mission_service():
+    cmd, sim = make(None)
+    cmd.arm()
+    assert cmd.mission_start().outcome is Outcome.DENIED
+    cmd.takeoff(2.0)
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    cmd.land()
+    assert sim.run(30, until=lambda: not cmd.armed)
+
+
+def test_takeoff_during_a_landing_climbs_again():
+    cmd, sim = make(None)
+    cmd.arm()
+    cmd.takeoff(4.0)
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    cmd.land()
+    sim.run(2)
+    assert cmd.landed_state() == 4
+    cmd.takeoff(4.0)
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    assert abs(sim.pos[2] + 4.0) < 0.05 and cmd.armed
+
+
+def test_flies_the_real_mission_service_and_keeps_its_mission_state():
+    from firmware_py.gcs.missions import MissionService
+    from firmware_py.storage.mission_store import LoadReport
+
+    class MemoryStore:
+        board, capacity = "pixhawk", 100
+
+        def __init__(self, items):
+            self.items = tuple(items)
+
+        def load(self):
+            return LoadReport(self.items, "ok")
+
+        def save(self, items):
+            self.items = tuple(items)
+
+    service = MissionService(MemoryStore(inspection(2, alt=3.0)), system_id=1)
+    cmd, sim = make(service, tau_s=0.3)
+    cmd.arm()
+    assert cmd.mission_start().outcome is Outcome.ACCEPTED
+    assert service.mission_state == 3 and service.mission_mode == 1
+    assert sim.run(100, until=lambda: service.mission_state == 5)
+    assert service.current == 2 and service.mission_mode == 2
+    assert service.on_current_set is not None and service.on_mission_changed is not None
