@@ -58,6 +58,7 @@ def report(r: dict) -> str:
     de = t["e_m"][hold] - t["e_m"][i0]
     dd = t["d_m"][hold] - (t["d_m"][i0] - r["height_m"])
     rms = np.sqrt(np.mean(dn ** 2 + de ** 2 + dd ** 2))
+    steady = np.sqrt(np.mean((dn - dn.mean()) ** 2 + (de - de.mean()) ** 2 + (dd - dd.mean()) ** 2))
     speed = np.sqrt(t["vn_m_s"] ** 2 + t["ve_m_s"] ** 2 + t["vd_m_s"] ** 2)
     rate = np.degrees(np.sqrt(t["p_rad_s"] ** 2 + t["q_rad_s"] ** 2 + t["r_rad_s"] ** 2))
     lines = ["quadsitl demo: plant + firmware over UDP, flown by a pymavlink ground station", ""]
@@ -65,7 +66,8 @@ def report(r: dict) -> str:
     lines += ["",
               f"  sim time flown      {ts[-1]:7.1f} s   (wall {r['wall_s']:.1f} s)",
               f"  max height          {-t['d_m'].min():7.2f} m",
-              f"  hover RMS error     {rms * 100:7.1f} cm  over the last {r['hold_s']:.0f} s of the hold",
+              f"  hover RMS error     {steady * 100:7.1f} cm  about the hover point, last {r['hold_s']:.0f} s",
+              f"                      {rms * 100:7.1f} cm  against the commanded point (incl. GPS drift)",
               f"  max speed           {speed.max():7.2f} m/s  (inspection limit 4 m/s)",
               f"  max body rate       {rate.max():7.1f} deg/s (inspection limit 75 deg/s)",
               f"  battery at the end  {t['battery_v'][-1]:7.2f} V",
