@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test,plot]'
+	$(PY) -m pip install --quiet --no-deps mavproxy pyserial
 	touch $(STAMP)
 
 test: $(STAMP)
