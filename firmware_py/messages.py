@@ -85,3 +85,6 @@ class Reference:
     accel_ned_m_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
     yaw_rad: float = 0.0
     yaw_rate_rad_s: float = 0.0
+    # attitude hold (seed 001 sec. 6.2): roll, pitch, yaw to hold [rad]; the altitude of
+    # pos_ned_m is held by the collective, the horizontal position is not held
+    attitude_rad: tuple[float, float, float] | None = None

@@ -1,0 +1,348 @@
+"""The scheduled gain-table law: u = u_eq - K (x_hat - x_ref) with the entry nearest the reference.
+
+Seed 001 sec. 6.1-6.2 and 6.4: the table holds one (x_eq, u_eq, K) per programmed reference
+and the law of eq. 6.11 / 6.30 flies the entry of the current reference. Here:
+
+* **Entry choice**: among the entries of the model the reference asks for (``attitude6``
+  when the reference holds an attitude, else the position entries ``full12`` / ``full12i``),
+  the one whose x_eq is nearest to the reference in its ``sched`` states (Euclidean, SI).
+* **Bumpless switch**: when the entry changes, the difference between the old entry's and
+  the new entry's output, both at the same state and reference, becomes an offset that
+  decays as exp(-t / blend_s). The voltage is therefore continuous at a switch; only a step
+  of the reference itself moves it at once. ``switch_log`` records, per switch, the raw bump
+  (what an unblended switch would have stepped) and the step actually output.
+* **Position entries** (``full12``, ``full12i``): position and velocity errors in the heading
+  frame, clamped horizontal/vertical/yaw errors, reference acceleration as tilt and collective
+  feed-forward (as ``state_feedback.py``). ``full12i`` adds the integrals of the N, E, D and
+  yaw errors (integrated in NED so a yaw turn does not rotate a held disturbance, rotated
+  into the heading frame when applied); the integration stops while a motor saturates or an
+  error sits at its clamp, and each integral is bounded (anti-windup).
+* **Attitude entries** (``attitude6``, attitude-hold mode): x = [phi theta psi P Q R] about
+  the reference attitude; the collective holds the reference altitude with a third-order
+  vertical law (poles at -omega_z) on top of the tilt-compensated hover volts, since the
+  6-state model has no altitude.
+* **Bar-Shalom** entries may be rescaled in flight by the per-motor packs (``pack_voltages``,
+  m_i of eq. 6.44), when built with ``battery_weighting``.
+* **Gramian** entries steer to a new reference in ``gramian_s`` seconds by the open-loop law of
+  eq. 4.43 planned from the state at the switch, tracked with the entry's K (u = u_eq + u*(t)
+  - K (x~ - x*(t)), x* the planned trajectory), then hold with K.
+
+Non-finite inputs or outputs give the hover volts with ``nonfinite`` set; disarmed: 0 V.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..messages import Reference, StateEstimate
+from ..model import V_MAX, V_MIN, VehicleModel
+from .common import ControlOutput, all_finite, wrap_pi
+from .design.entry import GainEntry
+
+DEFAULT_BLEND_S = 0.3
+DEFAULT_MAX_POS_ERR_M = 1.0
+DEFAULT_MAX_ALT_ERR_M = 0.5
+DEFAULT_MAX_YAW_ERR_RAD = math.radians(20.0)
+INTEGRAL_LIMITS = (2.0, 2.0, 1.0, 1.0)     # |iN|, |iE| [m s], |iD| [m s], |ipsi| [rad s]
+ALT_HOLD_OMEGA = 3.0                       # attitude hold: vertical poles [rad/s]
+POSITION_MODELS = ("full12", "full12i")
+
+
+class Switch(NamedTuple):
+    time_us: int
+    from_index: int
+    to_index: int
+    bump_v: float        # max over motors |u_old - u_new| at the switch (what blending hides)
+    step_v: float        # max over motors |u(t) - u(t - dt)| actually output at the switch
+
+
+class _Plan:
+    """The Gramian steering plan of one switch (deviation coordinates of the new entry)."""
+    __slots__ = ("w", "x", "ticks_left")
+
+    def __init__(self, w: np.ndarray, x: np.ndarray, ticks: int):
+        self.w, self.x, self.ticks_left = w, x, ticks
+
+
+class ScheduledStateFeedback:
+    """Parameters
+    ----------
+    entries : the gain table (at least one entry).
+    model : the firmware's vehicle model (g, bench fit: feed-forward, tilt compensation).
+    dt_s : loop period (integrators, Gramian plans).
+    blend_s : time constant of the bumpless offset [s] (0: switch at once).
+    battery_weighting : Bar-Shalom entries take M from the packs in flight (eq. 6.44).
+    gramian_s : Gramian entries reach a new reference in this time [s].
+    """
+
+    def __init__(self, entries: list[GainEntry], model: VehicleModel, *, dt_s: float,
+                 blend_s: float = DEFAULT_BLEND_S, max_pos_err_m: float = DEFAULT_MAX_POS_ERR_M,
+                 max_alt_err_m: float = DEFAULT_MAX_ALT_ERR_M,
+                 max_yaw_err_rad: float = DEFAULT_MAX_YAW_ERR_RAD,
+                 battery_weighting: bool = False, gramian_s: float = 5.0, armed: bool = False):
+        if not entries:
+            raise ValueError("the gain table has no entries")
+        if not (dt_s > 0.0 and blend_s >= 0.0 and gramian_s > 0.0):
+            raise ValueError("dt, blend and Gramian times must be positive")
+        if not (max_pos_err_m > 0.0 and max_alt_err_m > 0.0 and 0.0 < max_yaw_err_rad <= math.pi):
+            raise ValueError("error limits must be positive (yaw at most pi)")
+        self.entries = list(entries)
+        self._rows = []
+        for i, e in enumerate(self.entries):
+            K = np.asarray(e.K, dtype=float)
+            n = len(e.states)
+            if K.shape != (4, n) or np.shape(e.u_eq) != (4,) or np.shape(e.x_eq) != (n,):
+                raise ValueError(f"entry {i}: K {K.shape}, u_eq {np.shape(e.u_eq)}, x_eq "
+                                 f"{np.shape(e.x_eq)} do not fit model {e.model}")
+            if not (np.all(np.isfinite(K)) and np.all(np.isfinite(e.u_eq)) and np.all(np.isfinite(e.x_eq))):
+                raise ValueError(f"entry {i} is not finite")
+            self._rows.append(tuple(tuple(float(k) for k in row) for row in K))
+        self._u_eq = [tuple(float(v) for v in e.u_eq) for e in self.entries]
+        self._x_eq = [tuple(float(v) for v in e.x_eq) for e in self.entries]
+        self.model = model
+        self.dt_s = float(dt_s)
+        self._decay = math.exp(-self.dt_s / blend_s) if blend_s > 0.0 else 0.0
+        self.max_pos_err_m = float(max_pos_err_m)
+        self.max_alt_err_m = float(max_alt_err_m)
+        self.max_yaw_err_rad = float(max_yaw_err_rad)
+        self.battery_weighting = battery_weighting
+        self.gramian_s = float(gramian_s)
+        self._g = model.g
+        self._ff_down = tuple(-model.mass_kg / (4.0 * model.g * c) for c in model.c_kgf_per_v)
+        b = 4.0 * float(np.mean(model.c_kgf_per_v)) * model.g / model.mass_kg   # W' per common volt
+        w = ALT_HOLD_OMEGA
+        self._alt_gains = (3.0 * w * w / b, 3.0 * w / b, w ** 3 / b)          # kp, kd, ki
+        self._gram = {i: self._gramian_matrices(e) for i, e in enumerate(self.entries)
+                      if e.method == "gramian"}
+        self.armed = armed
+        self.fault_count = 0
+        self.switch_log: list[Switch] = []
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Integrators, blending and plans start from zero (at every arming)."""
+        self.active: int | None = None
+        self._offset = [0.0, 0.0, 0.0, 0.0]
+        self._integral = [0.0, 0.0, 0.0, 0.0]       # N, E, D [m s], yaw [rad s]
+        self._alt_integral = 0.0
+        self._plan: _Plan | None = None
+        self._m = [1.0, 1.0, 1.0, 1.0]
+        self._last = None
+        self._saturated = False
+        self._switch_bump = 0.0
+        self.last_error: tuple[float, ...] = ()
+
+    def pack_voltages(self, volts) -> None:
+        """Per-motor pack voltages [V] (10 Hz): Bar-Shalom's m_i (eq. 6.44) when enabled."""
+        if not self.battery_weighting or len(volts) != 4:
+            return
+        from .design.methods import battery_weights
+        if all(math.isfinite(v) for v in volts):
+            self._m = [float(m) for m in battery_weights(volts)]
+
+    # ------------------------------------------------------------------ law
+    def choose(self, ref: Reference) -> int:
+        """Index of the entry for this reference (nearest x_eq in the sched states)."""
+        attitude = ref.attitude_rad is not None
+        if attitude:
+            target = (*ref.attitude_rad, 0.0, 0.0, 0.0)
+        else:
+            target = (*ref.pos_ned_m, 0.0, 0.0, ref.yaw_rad)
+        best, best_d = None, math.inf
+        for i, e in enumerate(self.entries):
+            if (e.model == "attitude6") != attitude:
+                continue
+            xe = self._x_eq[i]
+            d = 0.0
+            for s in e.sched:
+                dv = xe[s] - target[s]
+                d += (wrap_pi(dv) if (attitude and s <= 2) or (not attitude and s == 5) else dv) ** 2
+            if d < best_d:
+                best, best_d = i, d
+        if best is None:
+            raise ValueError("no attitude6 entry in the gain table for attitude hold" if attitude
+                             else "no full12 entry in the gain table for position control")
+        return best
+
+    def update(self, est: StateEstimate, ref: Reference) -> ControlOutput:
+        if not self.armed:
+            self._last = None
+            return ControlOutput((V_MIN,) * 4, False, False)
+        try:
+            i = self.choose(ref)
+        except ValueError:
+            self.fault_count += 1
+            return ControlOutput(self._hover(), False, True)
+        previous = None
+        if i != self.active:
+            previous, bump = self.active, 0.0
+            old = self._law(self.active, est, ref, commit=False) if self.active is not None else None
+            self._plan = self._make_plan(i, est, ref) if self.entries[i].method == "gramian" else None
+            self.active = i
+            new = self._law(i, est, ref, commit=False)
+            if old is not None and new is not None:
+                diff = [a - b for a, b in zip(old, new)]
+                bump = max(abs(d) for d in diff)
+                if self._decay:
+                    self._offset = [o + d for o, d in zip(self._offset, diff)]
+            self._switch_bump = bump
+        out = self._law(i, est, ref)
+        if out is None:
+            self.fault_count += 1
+            return ControlOutput(self._hover(), False, True)
+        volts = [u + o for u, o in zip(out, self._offset)]
+        if self._decay:
+            self._offset = [o * self._decay for o in self._offset]
+        sat = False
+        for k, v in enumerate(volts):
+            if v < V_MIN:
+                volts[k], sat = V_MIN, True
+            elif v > V_MAX:
+                volts[k], sat = V_MAX, True
+        if previous is not None:
+            step = max(abs(a - b) for a, b in zip(volts, self._last)) if self._last else 0.0
+            self.switch_log.append(Switch(est.time_us, previous, i,
+                                          self._switch_bump, step))
+        self._saturated = sat
+        self._last = volts
+        return ControlOutput((volts[0], volts[1], volts[2], volts[3]), sat, False)
+
+    # ------------------------------------------------------------------ pieces
+    def _hover(self) -> tuple[float, float, float, float]:
+        return tuple(self.model.hover_volts())
+
+    def _law(self, i: int, est: StateEstimate, ref: Reference, commit: bool = True):
+        e = self.entries[i]
+        dx, u0 = (self._attitude_error(i, est, ref, commit) if e.model == "attitude6"
+                  else self._position_error(i, est, ref, commit))
+        if dx is None:
+            return None
+        rows = self._rows[i]
+        plan = self._plan if (i == self.active and self._plan is not None) else None
+        if plan is not None:
+            n = len(dx)
+            dx = [dx[k] - plan.x[k] for k in range(n)]
+            ff = (-self._B_T_w(i, plan.w))
+        out = []
+        m = self._m if e.method == "bar-shalom" else (1.0, 1.0, 1.0, 1.0)
+        for k in range(4):
+            row = rows[k]
+            acc = 0.0
+            for j, v in enumerate(dx):
+                acc += row[j] * v
+            u = u0[k] - m[k] * acc
+            if plan is not None:
+                u += ff[k]
+            out.append(u)
+        if plan is not None and commit:
+            self._advance_plan(i, plan)
+        if not all_finite(out):
+            return None
+        if commit:
+            self.last_error = tuple(dx)
+        return out
+
+    def _position_error(self, i: int, est: StateEstimate, ref: Reference, commit: bool):
+        pn, pe, pd = est.pos_ned_m
+        vn, ve, vd = est.vel_ned_m_s
+        phi, theta, psi = est.euler_rad
+        p, q, r = est.rates_frd_rad_s
+        rn, re, rd = ref.pos_ned_m
+        vrn, vre, vrd = ref.vel_ned_m_s
+        an, ae, ad = ref.accel_ned_m_s2
+        if not all_finite((pn, pe, pd, vn, ve, vd, phi, theta, psi, p, q, r, rn, re, rd,
+                           vrn, vre, vrd, an, ae, ad, ref.yaw_rad, ref.yaw_rate_rad_s)):
+            return None, None
+        c, s = math.cos(psi), math.sin(psi)
+        en, ee, ed = pn - rn, pe - re, pd - rd
+        eh = math.hypot(en, ee)
+        clamped = False
+        if eh > self.max_pos_err_m:
+            k = self.max_pos_err_m / eh
+            en, ee, clamped = en * k, ee * k, True
+        lim = self.max_alt_err_m
+        if abs(ed) > lim:
+            ed, clamped = math.copysign(lim, ed), True
+        epsi = wrap_pi(psi - ref.yaw_rad)
+        lim = self.max_yaw_err_rad
+        if abs(epsi) > lim:
+            epsi, clamped = math.copysign(lim, epsi), True
+        g = self._g
+        xe = self._x_eq[i]
+        dvn, dve = vn - vrn, ve - vre
+        dx = [c * en + s * ee, -s * en + c * ee, ed,
+              phi - ((-s * an + c * ae) / g + xe[3]),
+              theta - (-(c * an + s * ae) / g + xe[4]),
+              epsi,
+              c * dvn + s * dve - xe[6], -s * dvn + c * dve - xe[7], vd - vrd - xe[8],
+              p - xe[9], q - xe[10], r - ref.yaw_rate_rad_s - xe[11]]
+        if self.entries[i].model == "full12i":
+            it = self._integral
+            if commit and not clamped and not self._saturated:
+                dt = self.dt_s
+                for k, err in enumerate((en, ee, ed, epsi)):
+                    v = it[k] + err * dt
+                    lim = INTEGRAL_LIMITS[k]
+                    it[k] = -lim if v < -lim else lim if v > lim else v
+            dx += [c * it[0] + s * it[1], -s * it[0] + c * it[1], it[2], it[3]]
+        u0 = [u + ff * ad for u, ff in zip(self._u_eq[i], self._ff_down)]
+        return dx, u0
+
+    def _attitude_error(self, i: int, est: StateEstimate, ref: Reference, commit: bool):
+        phi, theta, psi = est.euler_rad
+        p, q, r = est.rates_frd_rad_s
+        pr, tr, yr = ref.attitude_rad
+        pd, vd, rd = est.pos_ned_m[2], est.vel_ned_m_s[2], ref.pos_ned_m[2]
+        if not all_finite((phi, theta, psi, p, q, r, pr, tr, yr, pd, vd, rd)):
+            return None, None
+        dx = [phi - pr, theta - tr, wrap_pi(psi - yr), p, q, r]
+        # collective: hover volts for the tilted thrust, plus a vertical PID (poles at -omega)
+        tilt = max(math.cos(phi) * math.cos(theta), 0.5)
+        ez = pd - rd
+        lim = self.max_alt_err_m
+        ez = -lim if ez < -lim else lim if ez > lim else ez
+        if commit and not self._saturated:
+            self._alt_integral = min(max(self._alt_integral + ez * self.dt_s, -1.0), 1.0)
+        kp, kd, ki = self._alt_gains
+        coll = kp * ez + kd * vd + ki * self._alt_integral
+        share = self.model.mass_kg * self.model.g / (4.0 * tilt)
+        u0 = [self.model.volts_for_thrust(k, share) + coll for k in range(4)]
+        return dx, u0
+
+    # ------------------------------------------------------------------ Gramian
+    def _gramian_matrices(self, e: GainEntry):
+        """A, B at the entry, Pc(T)^-1, e^AT, e^-A'dt, Phi, Gamma (scipy, at build time)."""
+        from scipy.linalg import expm
+        from .design.models import linearize
+        from .design.methods import controllability_gramian, discretize
+        lin = linearize(e.model, self.model, e.x_eq, e.u_eq)
+        Pc, eAT = controllability_gramian(lin, self.gramian_s)
+        Phi, Gam = discretize(lin, self.dt_s)
+        return {"Pc_inv": np.linalg.inv(Pc), "eAT": eAT, "eATt": eAT.T,
+                "G": expm(-lin.A.T * self.dt_s), "Phi": Phi, "Gam": Gam, "B_T": lin.B.T}
+
+    def _make_plan(self, i: int, est: StateEstimate, ref: Reference) -> _Plan:
+        m = self._gram[i]
+        self._plan = None
+        e = self.entries[i]
+        dx, _ = (self._attitude_error(i, est, ref, False) if e.model == "attitude6"
+                 else self._position_error(i, est, ref, False))
+        x0 = np.asarray(dx, dtype=float)
+        c = m["Pc_inv"] @ (m["eAT"] @ x0)                  # eq. 4.43 with x1 = 0 (the new x_eq)
+        w = m["eATt"] @ c                                   # e^A'(t1 - t0) c
+        return _Plan(w, x0, int(round(self.gramian_s / self.dt_s)))
+
+    def _B_T_w(self, i: int, w: np.ndarray) -> np.ndarray:
+        return self._gram[i]["B_T"] @ w
+
+    def _advance_plan(self, i: int, plan: _Plan) -> None:
+        m = self._gram[i]
+        u = -(m["B_T"] @ plan.w)
+        plan.x = m["Phi"] @ plan.x + m["Gam"] @ u
+        plan.w = m["G"] @ plan.w
+        plan.ticks_left -= 1
+        if plan.ticks_left <= 0:
+            self._plan = None
