@@ -9,12 +9,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .control.lqr_design import design_hover_lqr
+from .control.design.entry import MODELS, GainEntry
 from .control.pwm import PwmMapper
-from .control.state_feedback import StateFeedback
 from .model import VehicleModel
 from .storage.eeprom import AreaTooSmall, Eeprom
-from .storage.gains import GainEntry, GainTableError, load_table, store_table
+from .storage.gains import GainTableError, load_table, store_table
 from .storage.mission_store import DatamanStore, EepromMissionStore
 from .storage.param_table import CTRL_ISMC, TABLE
 from .storage.params import ParamStore, parse_setting
@@ -81,37 +80,81 @@ def vehicle_model(params: ParamStore) -> VehicleModel:
                         tuple(g(f"MOT_V0{i}") for i in range(1, 5)))
 
 
-def bryson_x_max(params: ParamStore) -> dict[str, float]:
-    """Bryson-rule maxima from the LQR_MAX_* parameters, in SI units."""
+def bryson_maxima(params: ParamStore):
+    """The physical Bryson maxima of the default design, from the LQR_MAX_* parameters (SI)."""
+    from .control.design.table import Maxima
     g = params.get
-    return {"pos": g("LQR_MAX_POS"), "alt": g("LQR_MAX_ALT"), "ang": math.radians(g("LQR_MAX_ANG")),
-            "yaw": math.radians(g("LQR_MAX_YAW")), "vel": g("LQR_MAX_VEL"),
-            "rate": math.radians(g("LQR_MAX_RATE"))}
+    return Maxima(pos_m=g("LQR_MAX_POS"), alt_m=g("LQR_MAX_ALT"), ang_rad=math.radians(g("LQR_MAX_ANG")),
+                  yaw_rad=math.radians(g("LQR_MAX_YAW")), vel_m_s=g("LQR_MAX_VEL"),
+                  vz_m_s=g("LQR_MAX_VZ"), rate_rad_s=math.radians(g("LQR_MAX_RATE")),
+                  yaw_rate_rad_s=math.radians(g("LQR_MAX_YRATE")), int_pos_m_s=g("LQR_MAX_IPOS"),
+                  int_alt_m_s=g("LQR_MAX_IALT"), int_yaw_rad_s=math.radians(g("LQR_MAX_IYAW")),
+                  volt_v=g("LQR_MAX_VOLT"))
 
 
-def default_gain_table(params: ParamStore, model: VehicleModel) -> list[GainEntry]:
-    """12-state LQR at hover, Bryson-rule weights (seed 001 sec. 4.2.3.1), R from LQR_MAX_VOLT."""
-    return [design_hover_lqr(model, bryson_x_max(params), u_max=params.get("LQR_MAX_VOLT"))]
+def default_gain_table(params: ParamStore, model: VehicleModel, loop_hz: int) -> list[GainEntry]:
+    """The table of a wiped EEPROM: one hover LQI entry (full12i), ``control.dlqr`` on the model
+    discretised at this loop's period, Bryson weights from the LQR_MAX_* physical maxima."""
+    from .control.design.table import design_table
+    return [t.entry for t in design_table("full12", "lqi", ["hover"], model, dt=1.0 / loop_hz,
+                                          maxima=bryson_maxima(params))]
 
 
-def load_gains(eeprom: Eeprom, params: ParamStore, model: VehicleModel, say) -> list[GainEntry]:
+def validate_gain_table(entries: list[GainEntry], model: VehicleModel, loop_hz: int) -> str | None:
+    """Why the firmware would not fly this table, or None.
+
+    Every entry must be closed-loop stable on the firmware's own model at its x_eq as the loop
+    samples it (ZOH at 1/loop_hz, |z| < 1), and the table must hold a position entry (full12
+    or full12i) for the modes that hold position.
+    """
+    from .control.design.table import stability_margin
+    if not any(e.model in ("full12", "full12i") for e in entries):
+        return "no full12/full12i entry: the vehicle could not hold position"
+    for i, e in enumerate(entries):
+        if e.model not in MODELS:
+            return f"entry {i}: unknown model {e.model!r}"
+        try:
+            z = stability_margin(e, model, 1.0 / loop_hz)
+        except ValueError as exc:
+            return f"entry {i} ({e.method} {e.model}): {exc}"
+        if not z < 1.0:
+            return (f"entry {i} ({e.method} {e.model}) is unstable at {loop_hz} Hz on this "
+                    f"vehicle's model (|z| = {z:.3f})")
+    return None
+
+
+class GainTable:
+    """The table the controller is built from; replaced whole by an upload (next arming)."""
+
+    def __init__(self, entries: list[GainEntry]):
+        self.entries = list(entries)
+
+    def replace_all(self, entries: list[GainEntry]) -> None:
+        self.entries = list(entries)
+
+
+def load_gains(eeprom: Eeprom, params: ParamStore, model: VehicleModel, say,
+               loop_hz: int = 400) -> GainTable:
     try:
         table = load_table(eeprom)
     except GainTableError as exc:
         say(f"gain table in EEPROM unreadable ({exc}); designing the default")
         table = None
     if table:
-        return table
-    table = default_gain_table(params, model)
+        why = validate_gain_table(table, model, loop_hz)
+        if why is None:
+            return GainTable(table)
+        say(f"gain table in EEPROM not flown ({why}); designing the default")
+    table = default_gain_table(params, model, loop_hz)
     try:
         store_table(eeprom, table)
-        say("gain table: designed the default 12-state hover LQR and stored it")
+        say("gain table: designed the default hover LQI (dlqr at the loop period) and stored it")
     except (AreaTooSmall, GainTableError) as exc:
         say(f"gain table not stored: {exc}")
-    return table
+    return GainTable(table)
 
 
-def build_controller(params: ParamStore, model: VehicleModel, gains: list[GainEntry]):
+def build_controller(params: ParamStore, model: VehicleModel, gains: GainTable, loop_hz: int = 400):
     if params.get("CTRL_TYPE") == CTRL_ISMC:
         from .control.ismc import Ismc
         g = params.get
@@ -121,10 +164,13 @@ def build_controller(params: ParamStore, model: VehicleModel, gains: list[GainEn
                     phi_alt=g("ISMC_PHI_POS"), k_att=g("ISMC_K_ATT"), phi_att=g("ISMC_PHI"),
                     k_yaw=g("ISMC_K_YAW"), phi_yaw=g("ISMC_PHI"),
                     switching=("sgn", "sat", "tanh")[g("ISMC_SWITCH")])
-    full = [e for e in gains if e.states == "full12"]
-    if not full:
+    from .control.scheduled import ScheduledStateFeedback
+    if not any(e.model in ("full12", "full12i") for e in gains.entries):
         raise ValueError("the gain table has no full12 entry for the state-feedback controller")
-    return StateFeedback(full[0], model)
+    return ScheduledStateFeedback(gains.entries, model, dt_s=1.0 / loop_hz,
+                                  blend_s=params.get("GT_BLEND_T"),
+                                  battery_weighting=params.get("GT_BS_PACKS") == 1,
+                                  gramian_s=params.get("GT_GRAM_T"))
 
 
 def build_estimator(params: ParamStore, model: VehicleModel, loop_hz: int):

@@ -117,6 +117,8 @@ class Vehicle:
             packs = []
         known = [b.remaining for b in packs if math.isfinite(b.remaining) and b.remaining >= 0.0]
         self.commander.battery(min(known) if known else -1.0)
+        if len(packs) == 4:                 # one pack per motor: Bar-Shalom's M (seed 001 eq. 6.44)
+            self.controller.pack_voltages([b.voltage_v for b in packs])
 
     def run_param_save(self) -> None:
         try:

@@ -162,6 +162,9 @@ class Ismc:
             self.reset()
         self._armed = bool(value)
 
+    def pack_voltages(self, volts) -> None:
+        """Per-pack voltages (10 Hz); the ISMC does not weight motors by their packs."""
+
     def reset(self) -> None:
         """Zero the integrators and the desired-rate filters (called while disarmed)."""
         self.int_pos = [0.0, 0.0, 0.0]          # int(e) N, E, D [m s]

@@ -66,7 +66,7 @@ TABLE: tuple[Param, ...] = (
     _i("PWM_MAX", 17, 2000, 1600, 2200, "us", "Pulse width at full ESC input"),
     _i("PWM_DISARMED", 18, 1000, 0, 1400, "us", "Pulse width while disarmed (0: no pulses)"),
     # Controller choice and ISMC.
-    _i("CTRL_TYPE", 19, CTRL_LQR, CTRL_LQR, CTRL_ISMC, "", "Controller: 0 gain-table state feedback (LQR), 1 ISMC"),
+    _i("CTRL_TYPE", 19, CTRL_LQR, CTRL_LQR, CTRL_ISMC, "", "Controller: 0 gain-table state feedback (scheduled), 1 ISMC"),
     _r("ISMC_LAM_ATT", 20, 5.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, attitude"),
     _r("ISMC_LAM_POS", 21, 0.5, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, horizontal position"),
     _r("ISMC_LAM_ALT", 22, 1.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, altitude"),
@@ -75,19 +75,6 @@ TABLE: tuple[Param, ...] = (
     _r("ISMC_K_ALT", 25, 2.0, 0.0, 50.0, "m/s^2", "ISMC switching gain, altitude"),
     _r("ISMC_PHI", 26, 0.1, 1e-3, 10.0, "rad/s", "ISMC boundary-layer width, attitude and yaw (seed 000: 0.1)"),
     _i("ISMC_SWITCH", 27, 2, 0, 2, "", "ISMC switching function: 0 sgn, 1 sat, 2 tanh"),
-    # LQR weights by Bryson's rule: Q_ii = 1 / max_i^2, R_jj = 1 / max_j^2.
-    # Bryson weights Q = diag(1/x_max^2), R = diag(1/u_max^2) with the seed's u_max = 5 V (R = 0.04 I).
-    # This airframe gives 183 rad/s^2 of roll per volt, so maxima that read as physical limits
-    # (0.5 m, 15 deg) put a -1650 rad/s rate pole that a 400 Hz loop cannot sample; these
-    # defaults are the maxima that place the hover poles at X/Y 2 rad/s (zeta 0.9), attitude
-    # 6 rad/s (0.8), altitude and yaw 3 rad/s (control.lqr_design.hover_maxima_for_poles).
-    _r("LQR_MAX_POS", 28, 90.0, 0.01, 10000.0, "m", "Bryson weight: horizontal position"),
-    _r("LQR_MAX_ALT", 29, 8.0, 0.01, 10000.0, "m", "Bryson weight: altitude"),
-    _r("LQR_MAX_ANG", 30, 2000.0, 0.1, 100000.0, "deg", "Bryson weight: roll/pitch"),
-    _r("LQR_MAX_YAW", 31, 200.0, 0.1, 100000.0, "deg", "Bryson weight: yaw"),
-    _r("LQR_MAX_VEL", 32, 150.0, 0.01, 10000.0, "m/s", "Bryson weight: velocity"),
-    _r("LQR_MAX_RATE", 33, 15000.0, 0.1, 1000000.0, "deg/s", "Bryson weight: body rates"),
-    _r("LQR_MAX_VOLT", 34, 5.0, 0.01, 5.0, "V", "Bryson maximum ESC input (seed 001: 5 V, R = 0.04 I)"),
     # Estimator.
     _r("EKF2_GPS_DELAY", 35, 100.0, 0.0, 300.0, "ms", "GPS measurement delay relative to IMU"),
     _r("EKF2_MAG_DECL", 36, -21.9, -180.0, 180.0, "deg", "Magnetic declination (Brasilia: -21.9)"),
@@ -129,9 +116,30 @@ TABLE: tuple[Param, ...] = (
     _r("MIS_DIST_1WP", 68, 900.0, 0.0, 10000.0, "m", "Maximum distance from the vehicle to the first waypoint (0: off)"),
     # QGroundControl's airframe page reads it and reports it missing otherwise; one airframe here
     _i("SYS_AUTOSTART", 69, 4001, 4001, 4001, "", "Airframe (PX4 numbering: 4001 generic quadcopter), fixed"),
+    # The default gain table of a wiped EEPROM: LQI (integrators on X, Y, Z, yaw) by
+    # control.dlqr at the loop period, Q = diag(1/x_max^2), R = diag(1/u_max^2) (Bryson, seed
+    # 001 eq. 4.17) from these physical maxima: how far each deviation may go before it costs
+    # as much as the largest voltage change. (Keys 28-34 held inverse weights with the same
+    # names until 0.5: retired, a value stored under them never loads as a maximum.)
+    _r("LQR_MAX_POS", 70, 0.30, 0.01, 100.0, "m", "Bryson maximum: horizontal position error"),
+    _r("LQR_MAX_ALT", 71, 0.15, 0.01, 100.0, "m", "Bryson maximum: altitude error"),
+    _r("LQR_MAX_ANG", 72, 12.0, 0.5, 90.0, "deg", "Bryson maximum: roll/pitch deviation"),
+    _r("LQR_MAX_YAW", 73, 15.0, 0.5, 180.0, "deg", "Bryson maximum: yaw error"),
+    _r("LQR_MAX_VEL", 74, 1.0, 0.01, 50.0, "m/s", "Bryson maximum: horizontal velocity error"),
+    _r("LQR_MAX_VZ", 75, 0.5, 0.01, 50.0, "m/s", "Bryson maximum: vertical velocity error"),
+    _r("LQR_MAX_RATE", 76, 90.0, 1.0, 2000.0, "deg/s", "Bryson maximum: roll/pitch rate"),
+    _r("LQR_MAX_YRATE", 77, 45.0, 1.0, 2000.0, "deg/s", "Bryson maximum: yaw rate"),
+    _r("LQR_MAX_IPOS", 78, 0.25, 0.001, 100.0, "m s", "Bryson maximum: integral of the horizontal error"),
+    _r("LQR_MAX_IALT", 79, 0.10, 0.001, 100.0, "m s", "Bryson maximum: integral of the altitude error"),
+    _r("LQR_MAX_IYAW", 80, 17.0, 0.1, 10000.0, "deg s", "Bryson maximum: integral of the yaw error"),
+    _r("LQR_MAX_VOLT", 81, 0.8, 0.01, 5.0, "V", "Bryson maximum: ESC voltage change per motor"),
+    # Gain-table scheduling (control/scheduled.py).
+    _r("GT_BLEND_T", 82, 0.3, 0.0, 10.0, "s", "Gain switch: time constant of the bumpless offset (0: none)"),
+    _r("GT_GRAM_T", 83, 5.0, 0.1, 60.0, "s", "Gramian entries: time to reach a new reference (seed: 5 s)"),
+    _i("GT_BS_PACKS", 84, 0, 0, 1, "", "Bar-Shalom entries: 0 M as stored, 1 M from the packs in flight (eq. 6.44)"),
 )
-NEXT_KEY = 70
-RETIRED_KEYS: frozenset[int] = frozenset()
+NEXT_KEY = 85
+RETIRED_KEYS: frozenset[int] = frozenset({28, 29, 30, 31, 32, 33, 34})
 
 
 def validate_table(table: tuple[Param, ...], next_key: int = NEXT_KEY,

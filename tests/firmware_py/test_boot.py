@@ -2,9 +2,11 @@
 import numpy as np
 
 from firmware_py import boot
-from firmware_py.control.lqr_design import design_hover_lqr
+import pytest
+
+from firmware_py.control.design.table import Maxima, design_table
 from firmware_py.control.ismc import Ismc
-from firmware_py.control.state_feedback import StateFeedback
+from firmware_py.control.scheduled import ScheduledStateFeedback
 from firmware_py.hal.storage import MemoryStorage
 from firmware_py.model import DEFAULT_MODEL
 
@@ -17,24 +19,44 @@ def booted(size=16384, board="pixhawk"):
     return st, eeprom, params, said
 
 
-def test_parameter_defaults_give_the_library_default_lqr():
+def test_parameter_defaults_give_the_library_default_lqi_at_the_loop_period():
     _, eeprom, params, _ = booted()
     model = boot.vehicle_model(params)
-    table = boot.default_gain_table(params, model)
-    ref = design_hover_lqr(DEFAULT_MODEL)
+    table = boot.default_gain_table(params, model, 400)
+    ref = design_table("full12", "lqi", ["hover"], DEFAULT_MODEL, dt=1 / 400, maxima=Maxima())[0].entry
+    assert len(table) == 1 and table[0].model == "full12i" and table[0].method == "lqi"
     assert np.allclose(table[0].K, ref.K, rtol=1e-5, atol=1e-6)
     assert np.allclose(table[0].u_eq, DEFAULT_MODEL.hover_volts(), atol=1e-6)
+
+
+def test_the_lqr_max_parameters_are_physical_maxima_of_the_default_design():
+    _, eeprom, params, _ = booted()
+    model = boot.vehicle_model(params)
+    soft = boot.default_gain_table(params, model, 400)[0].K
+    assert params.set("LQR_MAX_POS", 1.0)[0]             # a larger allowed position error
+    loose = boot.default_gain_table(params, model, 400)[0].K
+    assert abs(loose[0, 0]) < abs(soft[0, 0])           # asks less per metre
+
+
+def test_a_table_the_loop_cannot_fly_is_refused_with_the_reason():
+    model = DEFAULT_MODEL
+    seed_lqr = [t.entry for t in design_table("attitude6", "lqr", ["hover"], model)]
+    full = [t.entry for t in design_table("full12", "dlqr", ["hover"], model)]
+    assert "no full12" in boot.validate_gain_table(seed_lqr, model, 400)
+    why = boot.validate_gain_table(full + seed_lqr, model, 400)
+    assert why.startswith("entry 1 (lqr attitude6) is unstable at 400 Hz")
+    assert boot.validate_gain_table(full, model, 400) is None
 
 
 def test_a_wiped_eeprom_designs_stores_and_then_reloads_the_gain_table():
     st, eeprom, params, said = booted()
     model = boot.vehicle_model(params)
-    first = boot.load_gains(eeprom, params, model, said.append)
+    first = boot.load_gains(eeprom, params, model, said.append).entries
     assert any("designed the default" in s for s in said)
     st2 = st.reboot()
     eeprom2 = boot.mount_storage(st2, boot.BOARDS["pixhawk"], st2.set_aside, said.append)
     said.clear()
-    again = boot.load_gains(eeprom2, boot.load_params(eeprom2, said.append), model, said.append)
+    again = boot.load_gains(eeprom2, boot.load_params(eeprom2, said.append), model, said.append).entries
     assert not said                               # nothing to report: read back as stored
     assert np.array_equal(np.asarray(again[0].K), np.asarray(first[0].K, dtype=np.float32))
 
@@ -42,8 +64,8 @@ def test_a_wiped_eeprom_designs_stores_and_then_reloads_the_gain_table():
 def test_controller_choice_follows_ctrl_type():
     _, eeprom, params, _ = booted()
     model = boot.vehicle_model(params)
-    gains = boot.default_gain_table(params, model)
-    assert isinstance(boot.build_controller(params, model, gains), StateFeedback)
+    gains = boot.GainTable(boot.default_gain_table(params, model, 400))
+    assert isinstance(boot.build_controller(params, model, gains), ScheduledStateFeedback)
     assert params.set("CTRL_TYPE", 1)[0]
     assert isinstance(boot.build_controller(params, model, gains), Ismc)
 
@@ -52,12 +74,11 @@ def test_mega2560_boots_with_its_own_size_and_a_slower_loop():
     _, eeprom, params, said = booted(4096, "mega2560")
     assert boot.BOARDS["mega2560"].default_loop_hz == 200
     model = boot.vehicle_model(params)
-    table = boot.load_gains(eeprom, params, model, said.append)
-    assert table and any("stored it" in s for s in said)      # one hover table fits 4 KiB
+    table = boot.load_gains(eeprom, params, model, said.append, 200)
+    assert table.entries and any("stored it" in s for s in said)      # one hover table fits 4 KiB
 
 
 def test_a_loop_rate_that_a_task_rate_does_not_divide_is_refused_at_start_up():
-    import pytest
     from firmware_py.hal import Hal
     from firmware_py.hal.sitl import MonotonicTimer
     from firmware_py.navigation.commander import Commander
@@ -65,7 +86,7 @@ def test_a_loop_rate_that_a_task_rate_does_not_divide_is_refused_at_start_up():
     from firmware_py.vehicle import Vehicle
     _, eeprom, params, _ = booted()
     model = boot.vehicle_model(params)
-    gains = boot.default_gain_table(params, model)
+    gains = boot.GainTable(boot.default_gain_table(params, model, 400))
     hal = Hal(clock=None, storage=None, sensors=None, pwm=None, links=[])
     with pytest.raises(SchedulerError, match="battery: rate 10 Hz does not divide the loop rate 333 Hz"):
         Vehicle(hal, params=params, estimator=None,

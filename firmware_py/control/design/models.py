@@ -22,6 +22,7 @@ from ..linearize import attitude_dynamics, full_dynamics, numerical_jacobians
 from .entry import MODELS
 
 TRIM_TOL = 1e-6          # |f(x_eq, u_eq)| accepted as an equilibrium [SI units per s]
+GIVEN_TOL = 1e-3         # the same for a given u_eq (a table's float32 volts: ~2e-6 off)
 INTEGRATED = (0, 1, 2, 5)  # X, Y, Z, psi: the states full12i integrates
 
 
@@ -76,7 +77,7 @@ def linearize(name: str, vehicle: VehicleModel, x_eq, u_eq=None) -> LinearModel:
     else:
         u = np.asarray(u_eq, dtype=float).reshape(4)
         res = float(np.max(np.abs(dynamics(name, vehicle)(x[:min(n, 12)], u))))
-    if res > TRIM_TOL:
+    if res > (TRIM_TOL if u_eq is None else GIVEN_TOL):
         raise ValueError(f"{name} x_eq is not an equilibrium: |f(x_eq, u_eq)| = {res:.3g} "
                          f"(a full-model reference must be level and at rest)")
     core = 6 if name == "attitude6" else 12

@@ -48,7 +48,7 @@ class Maxima(NamedTuple):
     yaw_rate_rad_s: float = 45.0 * DEG
     int_pos_m_s: float = 0.25
     int_alt_m_s: float = 0.10
-    int_yaw_rad_s: float = 0.30
+    int_yaw_rad_s: float = 17.0 * DEG
     volt_v: float = 0.8
 
     def state(self, model: str) -> np.ndarray:

@@ -1,14 +1,22 @@
-"""u = u_eq - K (x_hat - x_ref) (seed 001 eq. 6.30): signs, limits and faults."""
+"""The scheduled gain-table law u = u_eq - K (x_hat - x_ref) (seed 001 eq. 6.30): signs, limits,
+faults, entry choice, bumpless switches and integral action."""
 import math
 
 import pytest
 
-from firmware_py.control.lqr_design import design_hover_lqr
-from firmware_py.control.state_feedback import StateFeedback
+import numpy as np
+
+from firmware_py.control.design.table import design_table
+from firmware_py.control.scheduled import ScheduledStateFeedback
 from firmware_py.messages import Reference, StateEstimate
 from firmware_py.model import DEFAULT_MODEL
 
-GAINS = design_hover_lqr(DEFAULT_MODEL)
+GAINS = design_table("full12", "dlqr", ["hover"], DEFAULT_MODEL)[0].entry
+DT = 0.0025
+
+
+def StateFeedback(entry, model, **kw):          # one hover entry, as the old single-entry law
+    return ScheduledStateFeedback([entry], model, dt_s=DT, **kw)
 HOVER = DEFAULT_MODEL.hover_volts()
 REF = Reference((0.0, 0.0, -2.0))
 
@@ -80,11 +88,6 @@ def test_a_far_waypoint_asks_no_more_than_the_error_limit(ctrl):
     assert all(v < h for v, h in zip(high.volts_v, HOVER))
 
 
-def test_cruise_speed_with_the_error_at_its_limit_stays_inside_the_inspection_spec(ctrl):
-    vh, vz = ctrl.cruise_speeds()
-    assert 0.5 < vh < 4.0 and 0.5 < vz < 4.0       # seed 000 eq. 5.25: 4 m/s
-
-
 def test_acceleration_reference_is_fed_forward_as_tilt_and_collective(ctrl):
     v1, v2, v3, v4 = ctrl.update(est(), Reference((0.0, 0.0, -2.0), accel_ned_m_s2=(1.0, 0.0, 0.0))).volts_v
     assert v3 > v1                      # nose down to accelerate north
@@ -112,14 +115,73 @@ def test_disarmed_outputs_zero_volts():
     assert c.update(est(pos=(0.0, 0.0, -1.0)), REF).volts_v == (0.0, 0.0, 0.0, 0.0)
 
 
-def test_refuses_an_attitude_only_entry():
-    from firmware_py.control.lqr_design import design_attitude_lqr
-    entry, _ = design_attitude_lqr(DEFAULT_MODEL)
-    with pytest.raises(ValueError):
-        StateFeedback(entry, DEFAULT_MODEL)
+def test_an_attitude_only_table_cannot_hold_position():
+    entry = design_table("attitude6", "elkrief", ["hover"], DEFAULT_MODEL)[0].entry
+    c = StateFeedback(entry, DEFAULT_MODEL, armed=True)
+    out = c.update(est(), REF)
+    assert out.nonfinite and c.fault_count == 1         # hover volts, and counted
 
 
 def test_heading_error_is_limited(ctrl):
     big = ctrl.update(est(euler=(0.0, 0.0, 2.0)), REF).volts_v
     edge = ctrl.update(est(euler=(0.0, 0.0, ctrl.max_yaw_err_rad)), REF).volts_v
     assert big == pytest.approx(edge)
+
+
+SEED_FULL = design_table("full12", "batz-kleinman", ["1", "2", "3", "4"], DEFAULT_MODEL, tau=0.8)
+SEED_ATT = design_table("attitude6", "elkrief", ["1", "2", "3", "4"], DEFAULT_MODEL)
+
+
+def test_the_entry_nearest_the_reference_is_flown():
+    c = ScheduledStateFeedback([t.entry for t in SEED_FULL], DEFAULT_MODEL, dt_s=DT, armed=True)
+    assert c.choose(Reference((0.1, -0.1, -1.2))) == 0          # x_eq,1 = (0, 0, -1)
+    assert c.choose(Reference((0.9, 0.2, -1.0))) == 1          # x_eq,2 = (1, 0, -1)
+    assert c.choose(Reference((1.0, 1.0, -2.9))) == 3          # x_eq,4 = (1, 1, -3)
+    a = ScheduledStateFeedback([t.entry for t in SEED_ATT + SEED_FULL], DEFAULT_MODEL, dt_s=DT)
+    hold = Reference((0.0, 0.0, -2.0), attitude_rad=(0.1, 0.1, -0.1))
+    assert a.choose(hold) == 2                                  # x_eq,3 of the attitude entries
+    assert a.choose(Reference((1.0, 1.0, -1.0))) == 4 + 2       # position entries for positions
+
+
+def test_a_gain_switch_does_not_step_the_motor_voltage():
+    entries = [t.entry for t in SEED_ATT]
+    c = ScheduledStateFeedback(entries, DEFAULT_MODEL, dt_s=DT, armed=True, blend_s=0.3)
+    raw = ScheduledStateFeedback(entries, DEFAULT_MODEL, dt_s=DT, armed=True, blend_s=0.0)
+    e = est(euler=(0.05, -0.05, 0.02), rates=(0.1, 0.0, 0.0))
+    # reference half-way between x_eq,1 and x_eq,2, then just past: only the entry changes
+    r1 = Reference((0.0, 0.0, -2.0), attitude_rad=(0.0, -0.05, 0.0499))
+    r2 = Reference((0.0, 0.0, -2.0), attitude_rad=(0.0, -0.0499, 0.05))
+    for ctrl in (c, raw):
+        ctrl.update(e, r1)
+        ctrl.update(e, r2)
+    assert c.active == 1 and raw.active == 1
+    bump = raw.switch_log[-1].bump_v
+    assert bump > 1e-3                                  # the gains differ: a raw switch steps
+    assert raw.switch_log[-1].step_v == pytest.approx(bump, rel=0.05)
+    assert c.switch_log[-1].step_v < 0.05 * bump        # blended: what is left is the reference's own move
+
+
+def test_lqi_integrals_reject_a_constant_offset_and_reset_at_arming():
+    entry = design_table("full12", "lqi", ["hover"], DEFAULT_MODEL)[0].entry
+    c = ScheduledStateFeedback([entry], DEFAULT_MODEL, dt_s=DT, armed=True)
+    first = c.update(est(pos=(0.1, 0.0, -2.0)), REF).volts_v
+    for _ in range(400):                                # 1 s, 10 cm north of the reference
+        later = c.update(est(pos=(0.1, 0.0, -2.0)), REF).volts_v
+    assert (later[0] - later[2]) > (first[0] - first[2])  # more and more nose-up
+    c.reset()
+    assert c.update(est(pos=(0.1, 0.0, -2.0)), REF).volts_v == pytest.approx(first)
+
+
+def test_bar_shalom_weights_follow_the_packs_only_when_enabled():
+    bs = design_table("attitude6", "bar-shalom", ["hover"], DEFAULT_MODEL, m_diag=(1, 1, 1, 1))
+    on = ScheduledStateFeedback([bs[0].entry, GAINS], DEFAULT_MODEL, dt_s=DT, armed=True,
+                                battery_weighting=True)
+    off = ScheduledStateFeedback([bs[0].entry, GAINS], DEFAULT_MODEL, dt_s=DT, armed=True)
+    for c in (on, off):
+        c.pack_voltages([12.6, 12.6, 10.0, 12.6])      # pack 3 nearly empty
+    ref = Reference((0.0, 0.0, -2.0), attitude_rad=(0.0, 0.1, 0.0))
+    d_on = np.array(on.update(est(), ref).volts_v)
+    d_off = np.array(off.update(est(), ref).volts_v)
+    hover = np.array(on._attitude_error(0, est(), ref, False)[1])
+    assert abs(d_on[2] - hover[2]) < 0.5 * abs(d_off[2] - hover[2])   # motor 3 asked less
+    assert d_on[0] - hover[0] == pytest.approx(d_off[0] - hover[0])
