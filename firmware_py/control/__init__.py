@@ -1,8 +1,10 @@
 """Control laws: pure maths over floats and small numpy arrays, no I/O.
 
-linearize      hover A, B of the seed 001 model by central differences (sec. 4.2.2)
-lqr_design     Bryson-rule LQR (sec. 4.2.3), seed attitude design, default hover gains
-state_feedback u = u_eq - K (x_hat - x_ref) (eq. 6.30) for any full12 gain entry
+linearize      the seed 001 nonlinear models and central differences (sec. 4.2.2)
+design/        gain design of seed 001 ch. IV: presets, models at any reference, LQR (given Q or
+               pole assignment), Elkrief, Bar-Shalom, Batz-Kleinman, Gramian, dlqr, LQI; tables
+scheduled      u = u_eq - K (x_hat - x_ref) (eq. 6.30) with the table entry nearest the
+               reference, bumpless switches, integral action, attitude hold
 ismc           integral sliding-mode cascade of seed 000 (eq. 5.82-5.95), NED
 allocation     "+" frame thrust/torques -> motor forces -> volts (eq. 3.44-3.46)
 pwm            volts -> pulse width (eq. 6.62) with the PWM_* limits

@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 
 from firmware_py.control.ismc import Ismc
-from firmware_py.control.linearize import hover_linearization
-from firmware_py.control.lqr_design import design_hover_lqr
-from firmware_py.control.state_feedback import StateFeedback
+from firmware_py.control.design.table import design_table
+from firmware_py.control.scheduled import ScheduledStateFeedback
 from firmware_py.messages import Reference
 from firmware_py.model import DEFAULT_MODEL
 from sitl_plant.environment.wind import Wind, parse_steps
@@ -21,9 +20,10 @@ from sitl_plant.plant import InitialState, Plant
 
 from .closed_loop import EstimateNoise, estimate_from_truth, fly, hold, overshoot_fraction, schedule
 
-GAINS = design_hover_lqr(DEFAULT_MODEL)
+# the default table of a wiped EEPROM: hover LQI, dlqr at the 400 Hz loop (boot.default_gain_table)
+GAINS = design_table("full12", "lqi", ["hover"], DEFAULT_MODEL, dt=1 / 400)[0].entry
 MAKERS = {
-    "lqr": lambda: StateFeedback(GAINS, DEFAULT_MODEL),
+    "lqr": lambda: ScheduledStateFeedback([GAINS], DEFAULT_MODEL, dt_s=1 / 400),
     "ismc": lambda: Ismc(DEFAULT_MODEL, switching="tanh"),
 }
 HOVER_NED = (0.0, 0.0, -2.0)
@@ -34,10 +34,24 @@ RATE_MAX = math.radians(75.0)          # seed 000 L1043
 OVERSHOOT_MAX = 0.10                   # seed 000 eq. 5.18
 
 
+def moved(t0: float, start, end, duration_s: float, yaw_rad: float = 0.0):
+    """A rest-to-rest minimum-jerk move from ``start`` to ``end`` beginning at t0, the kind of
+    reference the navigator hands the controller (a raw step would ask for an instant tilt)."""
+    a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+
+    def ref(t: float) -> Reference:
+        s = min(max((t - t0) / duration_s, 0.0), 1.0)
+        p = 10 * s**3 - 15 * s**4 + 6 * s**5
+        v = (30 * s**2 - 60 * s**3 + 30 * s**4) / duration_s
+        acc = (60 * s - 180 * s**2 + 120 * s**3) / duration_s ** 2
+        return Reference(tuple(a + (b - a) * p), tuple((b - a) * v), tuple((b - a) * acc), yaw_rad=yaw_rad)
+    return ref
+
+
 @pytest.fixture(scope="module", params=sorted(MAKERS))
 def mission(request):
-    """Take off from the ground to 2 m, hold, then a 5 m step north at T_STEP."""
-    tr = fly(MAKERS[request.param](), schedule((0.0, HOVER_NED), (T_STEP, STEP_NED)), 30.0)
+    """Take off from the ground to 2 m, hold, then a 5 m move north from T_STEP (3 s)."""
+    tr = fly(MAKERS[request.param](), moved(T_STEP, HOVER_NED, STEP_NED, 3.0), 30.0)
     return request.param, tr
 
 
@@ -81,22 +95,18 @@ def test_ismc_integral_action_returns_to_the_setpoint_after_the_disturbance():
     assert ctrl.int_pos[0] == pytest.approx(phi * math.atanh(0.5 / k) / lam ** 2, rel=0.05)
 
 
-def test_lqr_settles_at_the_offset_its_linear_model_predicts():
+def test_default_lqi_rejects_seed_000s_step_disturbance_within_10_s():
+    """Seed 000 sec. 5.2.2: 0.5 m/s^2 in x from t = 1 s; the integrators take it up."""
     tr = fly_disturbed(MAKERS["lqr"]())
-    lin = hover_linearization(DEFAULT_MODEL)
-    d = np.zeros(12)
-    d[6] = 0.5                                       # U' += 0.5 m/s^2 (north = forward at yaw 0)
-    x_ss = np.linalg.solve(lin.A - lin.B @ GAINS.K, -d)
-    assert x_ss[0] > 0.0                             # pushed north, held downwind
-    assert tr.pos[-1, 0] == pytest.approx(x_ss[0], rel=0.05)
-    assert np.abs(tr.pos[:, 0]).max() < 1.05 * x_ss[0]          # no overshoot of the offset
+    assert np.abs(tr.pos[:, 0]).max() < 0.15                     # pushed at most 15 cm
+    assert np.abs(tr.pos[tr.window(11.0), 0]).max() < 0.01       # back within 1 cm 10 s later
     assert np.abs(tr.pos[:, 1]).max() < 1e-3
     assert abs(tr.pos[-1, 2] - HOVER_NED[2]) < 0.005
 
 
 @pytest.mark.parametrize("name", sorted(MAKERS))
 def test_step_at_a_heading_of_90_deg(name):
-    tr = fly(MAKERS[name](), schedule((0.0, HOVER_NED), (1.0, STEP_NED), yaw_rad=math.pi / 2), 20.0,
+    tr = fly(MAKERS[name](), moved(1.0, HOVER_NED, STEP_NED, 3.0, yaw_rad=math.pi / 2), 20.0,
              plant=hover_plant(yaw_rad=math.pi / 2))
     assert np.linalg.norm(tr.pos[-1] - STEP_NED) < 0.05
     assert np.abs(tr.pos[:, 1]).max() < 0.01
