@@ -327,3 +327,38 @@ def format_table(table: MetricsTable) -> str:
     out += [line(r) for r in rows]
     out += [f"  note: {n}" for n in table.notes]
     return "\n".join(out)
+
+
+# ---------------------------------------------------------------------------- path tracking
+@dataclass(frozen=True)
+class Tracking:
+    """Mean errors against the reference while it moves at cruise speed (NED, metres)."""
+    along_m: float           # mean |error along the reference velocity|
+    cross_m: float           # mean horizontal distance across it
+    vertical_m: float        # mean |height error|
+    samples: int             # how many samples were at cruise
+
+
+def tracking_errors(time_s, pos_ned_m, ref_time_s, ref_pos_ned_m, ref_vel_ned_m_s,
+                    min_speed_m_s: float) -> Tracking:
+    """Along-track / cross-track errors while the reference's horizontal speed is at least
+    ``min_speed_m_s`` (cruise), the reference interpolated onto ``time_s``."""
+    t = _check_time(time_s)
+    p = np.asarray(pos_ned_m, dtype=float).reshape(-1, 3)
+    rt = _check_time(ref_time_s)
+    rp = np.asarray(ref_pos_ned_m, dtype=float).reshape(-1, 3)
+    rv = np.asarray(ref_vel_ned_m_s, dtype=float).reshape(-1, 3)
+    inside = (t >= rt[0]) & (t <= rt[-1])
+    t, p = t[inside], p[inside]
+    r = np.column_stack([np.interp(t, rt, rp[:, i]) for i in range(3)])
+    v = np.column_stack([np.interp(t, rt, rv[:, i]) for i in range(2)])
+    speed = np.hypot(v[:, 0], v[:, 1])
+    cruise = speed >= min_speed_m_s
+    if not cruise.any():
+        return Tracking(math.nan, math.nan, math.nan, 0)
+    e = (p - r)[cruise]
+    u = v[cruise] / speed[cruise, None]
+    along = e[:, 0] * u[:, 0] + e[:, 1] * u[:, 1]
+    cross = e[:, 1] * u[:, 0] - e[:, 0] * u[:, 1]
+    return Tracking(float(np.mean(np.abs(along))), float(np.mean(np.abs(cross))),
+                    float(np.mean(np.abs(e[:, 2]))), int(cruise.sum()))

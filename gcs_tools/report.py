@@ -225,7 +225,32 @@ def compute_metrics(log: FlightLog, window: tuple[float, float] | None = None
             notes.append("phi_r, theta_r from ATTITUDE_TARGET (the controller's attitude setpoint)"
                          if target is not None else
                          "phi_r = theta_r = 0 (the hover equilibrium; no ATTITUDE_TARGET in the log)")
+        cruise = cruise_tracking(pos, ref)
+        if cruise is not None:
+            notes.append(cruise)
     return mt.MetricsTable(**values, notes=tuple(notes)), seg
+
+
+CRUISE_FRACTION = 0.95         # "cruising": the reference at >= 95 % of its top horizontal speed
+
+
+def cruise_tracking(pos: Series, ref: Series) -> str | None:
+    """One line: mean along-/cross-track and height errors while the reference cruises."""
+    rp = np.column_stack([ref["n_m"], ref["e_m"], ref["d_m"]])
+    rv = np.column_stack([ref["vn_m_s"], ref["ve_m_s"], ref["vd_m_s"]])
+    ok = np.all(np.isfinite(rp), axis=1) & np.all(np.isfinite(rv), axis=1)
+    if ok.sum() < 2:
+        return None
+    top = float(np.max(np.hypot(rv[ok, 0], rv[ok, 1])))
+    if top < 0.5:
+        return None
+    tr = mt.tracking_errors(pos.time_s, np.column_stack([pos["n_m"], pos["e_m"], pos["d_m"]]),
+                            ref.time_s[ok], rp[ok], rv[ok], CRUISE_FRACTION * top)
+    if not tr.samples:
+        return None
+    return (f"cruise tracking (reference at >= {CRUISE_FRACTION * top:.2f} m/s, {tr.samples} samples): "
+            f"mean along-track {tr.along_m * 100:.1f} cm, cross-track {tr.cross_m * 100:.1f} cm, "
+            f"height {tr.vertical_m * 100:.1f} cm")
 
 
 # ---------------------------------------------------------------------------- plots

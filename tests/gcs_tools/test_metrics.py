@@ -125,3 +125,14 @@ def test_table_rows_follow_the_seed_order_and_missing_values_print_na():
     assert "sum_i int u_i^2 dt" in text
     assert "n/a" in next(line for line in lines if line.startswith("UP% in z"))
     assert text.endswith("note: no truth in the log")
+
+
+def test_tracking_errors_split_the_error_along_and_across_the_reference_while_it_cruises():
+    t = np.linspace(0.0, 10.0, 1001)
+    ref_v = np.column_stack([np.where(t > 2.0, 4.0, 0.0), np.zeros_like(t), np.zeros_like(t)])
+    ref_p = np.column_stack([np.cumsum(ref_v[:, 0]) * 0.01, np.zeros_like(t), np.full_like(t, -10.0)])
+    pos = ref_p + np.array([-0.03, 0.02, 0.01])             # 3 cm behind, 2 cm right, 1 cm low
+    tr = mt.tracking_errors(t, pos, t, ref_p, ref_v, 3.8)
+    assert tr.along_m == pytest.approx(0.03) and tr.cross_m == pytest.approx(0.02)
+    assert tr.vertical_m == pytest.approx(0.01) and tr.samples == int((t > 2.0).sum())
+    assert mt.tracking_errors(t, pos, t, ref_p, ref_v, 5.0).samples == 0
