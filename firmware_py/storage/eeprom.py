@@ -14,6 +14,13 @@ sequence. A write cut off by a power loss thus damages only the copy being writt
 area falls back to the previous one. Slots start on line boundaries so writing one copy
 never rewrites a line of the other.
 
+The slot's first line (its header and the first payload bytes) is written last, in a flush
+of its own: the header is the commit record. This matters for payloads that end with their
+own CRC-32, as the gain table does: the CRC-32 of ``header + payload`` is then the same
+for every such payload of a given length (the CRC residue), so a new header over the old
+copy's payload would pass the slot CRC and bring back the table of two writes ago.
+Written last, a new header only ever lands on the new payload.
+
 Boot sequence (what the firmware does with a `FileStorage`)::
 
     eeprom = Eeprom(storage, board)
@@ -37,7 +44,7 @@ BOARDS = {"mega2560": 4096, "pixhawk": 16384}      # image bytes: ATmega2560 EEP
 WRITE_US_PER_BYTE = {"mega2560": 3300, "pixhawk": 0}
 BOARD_CODES = {"mega2560": 1, "pixhawk": 2}
 MAGIC = b"QSIT"
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2          # 2: mega2560 params 512 -> 320, gains 896 -> 1088 bytes per slot
 LINE_BYTES = 64
 
 _HEADER = struct.Struct("<4sHH16sII")     # magic, version, board code, board name, size, crc
@@ -45,11 +52,18 @@ _SLOT = struct.Struct("<4sIHHI")          # tag, sequence, payload length, reser
 SLOT_HEADER_BYTES = _SLOT.size
 _ERASED_SLOT_HEADER = b"\xff" * _SLOT.size
 
-# Bytes per slot (header included); None = the rest of the image, split in two slots.
-# mega2560: 8 lines of parameters (70 records), 14 lines of gains (three 12-state tables,
-# not eight), the rest for the mission. pixhawk keeps missions in a separate dataman store.
+# Bytes per slot (header included, 16 bytes); None = the rest of the image, split in two
+# slots, whole lines. Sizes are whole 64-byte lines so no line is shared by two slots.
+# mega2560 (64 + 2*320 + 2*1088 + 2*576 = 4032 of 4096 bytes):
+#   params   5 lines, 304-byte payload: 43 non-default parameter records of 7 bytes (the
+#            table has more: not every parameter can differ from its default at once);
+#   gains   17 lines, 1072-byte payload: the seed's four 12-state references (1048 bytes in
+#            table version 2), not five (1308);
+#   mission  the rest, 9 lines, 560-byte payload: 17 items of 32 bytes.
+# pixhawk: params 1024 (1008-byte payload, 143 records), gains the rest (7104, 7088-byte
+# payload: 27 full12 entries); it keeps missions in a separate dataman store.
 _AREA_PLAN = {
-    "mega2560": (("params", 512), ("gains", 896), ("mission", None)),
+    "mega2560": (("params", 320), ("gains", 1088), ("mission", None)),
     "pixhawk": (("params", 1024), ("gains", None)),
 }
 _AREA_TAGS = {"params": b"PARM", "gains": b"GAIN", "mission": b"MISN"}
@@ -200,7 +214,7 @@ class Eeprom:
         return None if best is None else best[2]
 
     def write_area(self, name: str, payload: bytes) -> None:
-        """Store `payload` in the older slot of `name` and flush.
+        """Store `payload` in the older slot of `name` and flush (header line last).
 
         Raises
         ------
@@ -220,8 +234,12 @@ class Eeprom:
         seq = 1 if best is None else best[1] + 1
         target = 0 if best is None or best[0] == 1 else 1
         head = _SLOT.pack(_AREA_TAGS[name], seq, len(payload), 0, 0)[:12]
-        crc = zlib.crc32(head + payload)
-        self.storage.write_block(area.slots[target], head + struct.pack("<I", crc) + payload)
+        data = head + struct.pack("<I", zlib.crc32(head + payload)) + payload
+        off = area.slots[target]
+        if len(data) > LINE_BYTES:         # the rest of the copy first, the header line last
+            self.storage.write_block(off + LINE_BYTES, data[LINE_BYTES:])
+            self.storage.flush()
+        self.storage.write_block(off, data[:LINE_BYTES])
         self.storage.flush()
 
     # -- internals ------------------------------------------------------------------------

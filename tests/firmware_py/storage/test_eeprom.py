@@ -1,4 +1,6 @@
 """The EEPROM image: header, board profiles, A/B copies that survive cut-off writes."""
+import zlib
+
 import numpy as np
 import pytest
 
@@ -72,6 +74,52 @@ def test_a_write_cut_off_at_any_byte_reopens_to_the_old_or_the_new_value(tmp_pat
     assert seen == {old, new}         # the loop did cover both outcomes
 
 
+def self_checked(body: bytes) -> bytes:
+    """`body` followed by its own CRC-32, as a gain table ends."""
+    return body + zlib.crc32(body).to_bytes(4, "little")
+
+
+def test_the_slot_crc_alone_cannot_tell_apart_payloads_that_end_in_their_own_crc32():
+    # The CRC residue: why write_area writes the header line last.
+    head = b"GAIN" + (7).to_bytes(4, "little") + (104).to_bytes(2, "little") + bytes(2)
+    a, b = self_checked(b"a" * 100), self_checked(b"b" * 100)
+    assert zlib.crc32(head + a) == zlib.crc32(head + b)
+
+
+def test_payloads_that_end_in_their_own_crc_survive_a_cut_at_any_byte(tmp_path):
+    # Same length, same first line: only the header line tells the copies apart.
+    same_start = b"s" * 100
+    older, old, new = (self_checked(same_start + bytes([k]) * 900) for k in (1, 2, 3))
+    good = tmp_path / "good.bin"
+    _, ee, _ = boot(good)
+    ee.write_area("gains", older)
+    ee.write_area("gains", old)
+    seen = []
+    for cut in range(17 * 64 + 1):
+        path = tmp_path / f"cut{cut}.bin"
+        path.write_bytes(good.read_bytes())
+        _, ee, _ = boot(path, fault_after_bytes=cut, on_fault=raise_power_cut)
+        try:
+            ee.write_area("gains", new)
+        except PowerCut:
+            pass
+        got = boot(path)[1].read_area("gains")
+        assert got in (old, new), f"cut after {cut} bytes gave the copy before the old one"
+        seen.append(got == new)
+    assert not seen[0] and seen[-1]
+
+
+def test_a_long_write_rewrites_each_line_of_its_copy_once(tmp_path):
+    storage, ee, _ = boot(tmp_path / "eeprom.bin")
+    area = ee.areas["gains"]
+    before = storage.wear()
+    ee.write_area("gains", bytes(range(256)) * 4)         # 16 + 1024 bytes: 17 lines
+    after = storage.wear()
+    first = area.slots[0] // 64
+    assert [b - a for a, b in zip(before, after)] == (
+        [0] * first + [1] * 17 + [0] * (len(after) - first - 17))
+
+
 def test_a_damaged_newest_copy_falls_back_to_the_previous_one(tmp_path):
     path = tmp_path / "eeprom.bin"
     _, ee, _ = boot(path)
@@ -141,10 +189,36 @@ def test_an_image_made_for_another_board_is_foreign(tmp_path, monkeypatch):
 def test_an_image_of_another_layout_version_is_foreign(tmp_path, monkeypatch):
     path = tmp_path / "eeprom.bin"
     with monkeypatch.context() as m:
-        m.setattr(eeprom_mod, "LAYOUT_VERSION", 2)
+        m.setattr(eeprom_mod, "LAYOUT_VERSION", 3)
         boot(path)
     _, _, report = boot(path)
-    assert report.image == "foreign" and "version 2" in report.reason
+    assert report.image == "foreign" and "version 3" in report.reason
+
+
+LAYOUT_1_PLAN = {"mega2560": (("params", 512), ("gains", 896), ("mission", None)),
+                 "pixhawk": (("params", 1024), ("gains", None))}
+
+
+@pytest.mark.parametrize("board", list(BOARDS))
+def test_an_image_of_layout_version_1_is_kept_aside_and_the_board_starts_on_defaults(
+        tmp_path, monkeypatch, board):
+    # What a vehicle flashed with this firmware finds: its old image is never misread.
+    path = tmp_path / "eeprom.bin"
+    with monkeypatch.context() as m:
+        m.setattr(eeprom_mod, "LAYOUT_VERSION", 1)
+        m.setattr(eeprom_mod, "_AREA_PLAN", LAYOUT_1_PLAN)
+        _, ee, _ = boot(path, board)
+        for name in ee.areas:
+            ee.write_area(name, name.encode() * 20)
+    old = path.read_bytes()
+    _, ee, report = boot(path, board)
+    assert report.image == "foreign" and report.formatted
+    assert report.reason == "layout version 1, this firmware reads 2"
+    assert report.set_aside_to == tmp_path / "eeprom.bin.bad-1"
+    assert (tmp_path / "eeprom.bin.bad-1").read_bytes() == old
+    assert set(report.areas.values()) == {"empty"}
+    assert all(ee.read_area(name) is None for name in ee.areas)
+    assert boot(path, board)[2].image == "ok"
 
 
 def test_a_header_bit_flip_makes_the_image_foreign(tmp_path):
@@ -199,12 +273,19 @@ def test_every_area_fits_its_board_on_line_boundaries():
         assert end <= size
 
 
-def test_layout_version_1_offsets_never_change():
+def test_layout_version_2_offsets_never_change():
     # Moving an area without bumping LAYOUT_VERSION would misread every vehicle's EEPROM.
-    assert eeprom_mod.LAYOUT_VERSION == 1
+    assert eeprom_mod.LAYOUT_VERSION == 2
     got = {b: {n: (a.slots, a.slot_bytes) for n, a in layout(b).items()} for b in BOARDS}
     assert got == {
-        "mega2560": {"params": ((64, 576), 512), "gains": ((1088, 1984), 896),
+        "mega2560": {"params": ((64, 384), 320), "gains": ((704, 1792), 1088),
                      "mission": ((2880, 3456), 576)},
         "pixhawk": {"params": ((64, 1088), 1024), "gains": ((2112, 9216), 7104)},
     }
+    assert 64 + 2 * (320 + 1088 + 576) == 4032 <= BOARDS["mega2560"]
+
+
+def test_area_capacities_per_board():
+    capacity = {b: {n: a.capacity for n, a in layout(b).items()} for b in BOARDS}
+    assert capacity == {"mega2560": {"params": 304, "gains": 1072, "mission": 560},
+                        "pixhawk": {"params": 1008, "gains": 7088}}

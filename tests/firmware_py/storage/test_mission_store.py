@@ -6,14 +6,9 @@ import pytest
 from firmware_py.hal.storage import FileStorage, MemoryStorage, PowerCut
 from firmware_py.storage.eeprom import BOARDS, Eeprom
 from firmware_py.storage.mission_store import (DATAMAN_ITEMS, DatamanStore, EepromMissionStore,
-                                               MissionItem, MissionStoreError, dataman_bytes)
+                                               MissionStoreError, dataman_bytes)
 
-from .helpers import boot, raise_power_cut
-
-
-def mission(n, lat0=-15.7939):
-    return tuple(MissionItem(i, 6, 16, (0.0, 1.5, 0.0, math.nan), round((lat0 + i * 1e-4) * 1e7),
-                             round(-47.8828e7), 10.0 + i, True) for i in range(n))
+from .helpers import boot, mission, raise_power_cut
 
 
 def same(a, b):

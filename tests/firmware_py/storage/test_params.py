@@ -8,8 +8,8 @@ import pytest
 from firmware_py.hal.storage import PowerCut
 from firmware_py.model import DEFAULT_MODEL
 from firmware_py.storage.eeprom import AreaTooSmall
-from firmware_py.storage.param_table import (INT32, MAV_PARAM_TYPE, NEXT_KEY, REAL32, TABLE,
-                                             validate_table)
+from firmware_py.storage.param_table import (INT32, MAV_PARAM_TYPE, NEXT_KEY, REAL32,
+                                             RETIRED_KEYS, TABLE, validate_table)
 from firmware_py.storage.params import ParamStore, encode_values, to_float32
 
 from .helpers import boot, raise_power_cut
@@ -80,15 +80,38 @@ def test_only_non_default_values_take_space(tmp_path):
     assert len(params.eeprom.read_area("params")) == 2 + 7
 
 
-def test_every_parameter_changed_at_once_still_fits_the_mega2560(tmp_path):
-    params, _, _ = store_at(tmp_path / "eeprom.bin")
-    changeable = [p for p in TABLE if p.min != p.max]          # SYS_AUTOSTART is fixed
-    for p in changeable:
+def change(params, rows):
+    for p in rows:
         other = p.max if p.default != p.max else p.min
         assert params.set(p.name, other)[0], p.name
+
+
+CHANGEABLE = [p for p in TABLE if p.min != p.max]              # SYS_AUTOSTART is fixed
+
+
+def test_every_parameter_changed_at_once_fits_the_pixhawk(tmp_path):
+    params, _, _ = store_at(tmp_path / "eeprom.bin", "pixhawk")
+    change(params, CHANGEABLE)
     needed = params.save()
-    assert needed == 2 + 7 * len(changeable) <= params.eeprom.capacity("params")
-    assert all(not store_at(tmp_path / "eeprom.bin")[0].is_default(p.name) for p in changeable)
+    assert needed == 2 + 7 * len(CHANGEABLE) <= params.eeprom.capacity("params") == 1008
+    assert all(not store_at(tmp_path / "eeprom.bin", "pixhawk")[0].is_default(p.name)
+               for p in CHANGEABLE)
+
+
+def test_the_mega2560_holds_43_non_default_parameters_and_refuses_the_44th(tmp_path):
+    # Layout 2 gave the gain table 192 bytes of the params area: 43 of the changeable
+    # parameters can differ from their defaults at once, not all of them.
+    path = tmp_path / "eeprom.bin"
+    params, _, _ = store_at(path)
+    assert params.eeprom.capacity("params") == 304 and len(CHANGEABLE) > 44
+    change(params, CHANGEABLE[:43])
+    assert params.save() == 2 + 7 * 43 == 303
+    change(params, CHANGEABLE[43:44])
+    with pytest.raises(AreaTooSmall, match="parameter set needs 310 bytes, the mega2560 params "
+                                           "area has 304 bytes free"):
+        params.save()
+    again, _, _ = store_at(path)
+    assert [again.is_default(p.name) for p in CHANGEABLE[:44]] == [False] * 43 + [True]
 
 
 def test_an_out_of_range_value_is_refused_and_the_old_value_kept(tmp_path):
@@ -192,8 +215,9 @@ def test_unknown_keys_and_now_invalid_values_in_the_image_are_ignored_and_report
 
 
 def test_too_many_values_for_the_area_are_refused_and_the_stored_copy_kept(tmp_path):
-    # A table bigger than today's: 80 changed values need 562 bytes, the mega2560 has 496.
-    big = tuple(dataclasses.replace(TABLE[0], name=f"TEST_P{k}", key=k) for k in range(1, 81))
+    # A table bigger than today's: 80 changed values need 562 bytes, the mega2560 has 304.
+    keys = [k for k in range(1, 100) if k not in RETIRED_KEYS][:80]
+    big = tuple(dataclasses.replace(TABLE[0], name=f"TEST_P{k}", key=k) for k in keys)
     _, ee, _ = boot(tmp_path / "eeprom.bin")
     params = ParamStore(big, ee)
     params.set("TEST_P1", 0.6)
@@ -201,7 +225,7 @@ def test_too_many_values_for_the_area_are_refused_and_the_stored_copy_kept(tmp_p
     for p in big:
         params.set(p.name, 0.7)
     with pytest.raises(AreaTooSmall, match="parameter set needs 562 bytes, the mega2560 params "
-                                           "area has 496 bytes free"):
+                                           "area has 304 bytes free"):
         params.save()
     again = ParamStore(big, boot(tmp_path / "eeprom.bin")[1])
     again.load()
