@@ -106,7 +106,7 @@ def test_one_bad_area_is_named_and_the_others_kept(tmp_path):
     value, run = read_param(tmp_path, eeprom, "MPC_XY_VEL_MAX")
     assert value == 3.0                          # params area intact
     assert "area 'gains' is corrupt" in run.log_text()
-    assert "designed the default 12-state hover LQR" in run.log_text()
+    assert "designed the default hover LQI" in run.log_text()
 
 
 def test_bad_options_are_one_line():
