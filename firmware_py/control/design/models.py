@@ -78,8 +78,13 @@ def linearize(name: str, vehicle: VehicleModel, x_eq, u_eq=None) -> LinearModel:
         u = np.asarray(u_eq, dtype=float).reshape(4)
         res = float(np.max(np.abs(dynamics(name, vehicle)(x[:min(n, 12)], u))))
     if res > (TRIM_TOL if u_eq is None else GIVEN_TOL):
+        # The hint names the model's own condition: an attitude6 reference may be tilted
+        # (sec. 6.2.1), so "level and at rest" was wrong for it; it needs zero rates (and,
+        # with a given u_eq, equal volts).
+        why = ("an attitude reference must have P = Q = R = 0 and equal motor volts"
+               if name == "attitude6" else "a full-model reference must be level and at rest")
         raise ValueError(f"{name} x_eq is not an equilibrium: |f(x_eq, u_eq)| = {res:.3g} "
-                         f"(a full-model reference must be level and at rest)")
+                         f"({why})")
     core = 6 if name == "attitude6" else 12
     A, B = numerical_jacobians(dynamics(name, vehicle), x[:core], u)
     if name == "full12i":
