@@ -49,12 +49,10 @@ def recomputed_residual(method: str, lin, d) -> float:
 
 @pytest.mark.parametrize("model, method", PAIRS)
 def test_every_design_solves_its_equation_to_1e_9_at_every_reference(design, model, method):
-    worst = 0.0
     for te in design(model, method):
         r = recomputed_residual(method, te.lin, te.design)
         assert r < TOL, f"{model} {method} at {te.at}: residual {r:.2e}"
         assert te.design.residual < TOL                       # and the design says so too
-        worst = max(worst, r)
     assert len(design(model, method)) == len(REFS)
 
 
