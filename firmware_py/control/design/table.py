@@ -5,11 +5,13 @@ reference (``models.linearize``), designs K by the method (``methods``) and retu
 entries with their ``Design`` results. Defaults follow the seed where it gives them:
 
 ========== ====================================================================
-lqr        R = 0.04 I (Bryson, 5 V); Q: given, else attitude6 by pole assignment on
-           eq. 6.32's poles (each reference starts from the previous one's Q),
-           full12 by Bryson from the physical maxima below
+lqr        attitude6: R = 0.04 I (Bryson, 5 V, eq. 6.31), Q given or by pole assignment on
+           eq. 6.32's poles (each reference starts from the previous one's Q); full12:
+           Q given or Bryson from the physical maxima below, R from their volt maximum
 elkrief    lambda* = max(mu_bar, mu_under) + 1 (sec. 6.2.5)
-bar-shalom Elkrief's P with M = diag(1.0, 0.8, 0.6, 1.0) (eq. 6.46) unless given
+bar-shalom Elkrief's P with M = diag(1.0, 0.8, 0.6, 1.0) (eq. 6.46) unless given; a
+           table for M from the packs in flight (GT_BS_PACKS = 1) is designed with M = I,
+           since the firmware multiplies the stored K by the packs' m_i
 batz-kleinman tau = 0.25 s (attitude6, sec. 6.2.7), 0.8 s (full12, sec. 6.1.4)
 gramian    feedback horizon T = tau (same defaults); in flight the firmware steers
            to each new reference in GRAM_T seconds (eq. 4.43) and tracks with K
@@ -95,6 +97,8 @@ def design_table(model: str, method: str, refs: Sequence[str], vehicle: VehicleM
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; known: {', '.join(MODELS)}")
     if method == "lqi":
+        if model == "attitude6":
+            raise ValueError("lqi integrates X, Y, Z and psi: it is a full12 design (model full12i)")
         model = "full12i"
     elif model == "full12i" and method != "dlqr":
         raise ValueError("full12i (integral action) is designed by lqi/dlqr")
@@ -115,7 +119,8 @@ def design_table(model: str, method: str, refs: Sequence[str], vehicle: VehicleM
                 d = methods.lqr_poles(lin, poles if poles is not None else SEED_POLES_ATTITUDE,
                                       Rm, q0=q_prev)
                 q_prev = d.info["Q"]
-            else:
+            else:              # Bryson on the physical maxima, Q and R alike (as dlqr)
+                Rm = R if R is not None else np.full(4, 1.0 / maxima.volt_v ** 2)
                 d = methods.lqr(lin, np.diag(methods.bryson(maxima.state(model))), Rm)
         elif method == "elkrief":
             d = methods.elkrief(lin, lam)

@@ -16,7 +16,6 @@ from .conftest import LOOP_DT_S, PAIRS, REFS, SEED, lin_at
 #  * full12 LQR with design_table's defaults (R = 0.04 I of the 5 V Bryson rule, Q from the
 #    tight physical Maxima): a -824 rad/s pole, |z| = 1.09 -- a table.py default, reported.
 UNSTABLE_AT_400_HZ = {("attitude6", "lqr")}
-DEFAULT_FULL12_LQR_TOO_FAST = ("full12", "lqr")
 
 
 @pytest.mark.parametrize("model, method", PAIRS)
@@ -47,12 +46,7 @@ def test_every_closed_loop_is_stable_on_the_linear_model_at_every_reference(desi
                                        rtol=1e-6, atol=1e-6)
 
 
-@pytest.mark.parametrize("model, method", [
-    pytest.param(*p, marks=pytest.mark.xfail(
-        reason="table.py default: full12 lqr pairs R = 0.04 I (5 V Bryson) with the tight "
-               "physical Maxima; its -824 rad/s pole gives |z| = 1.09 at 400 Hz", strict=False))
-    if p == DEFAULT_FULL12_LQR_TOO_FAST else p
-    for p in PAIRS if p not in UNSTABLE_AT_400_HZ])
+@pytest.mark.parametrize("model, method", [p for p in PAIRS if p not in UNSTABLE_AT_400_HZ])
 def test_every_entry_is_stable_as_the_400_hz_loop_flies_it(design, model, method):
     for te in design(model, method):
         margin = table.stability_margin(te.entry, SEED, LOOP_DT_S)
@@ -85,9 +79,6 @@ def test_design_table_refuses_integral_action_with_a_method_other_than_lqi(model
         table.design_table(model, method, ["1"], SEED)
 
 
-@pytest.mark.xfail(reason="table.py: lqi silently replaces any model by full12i (and the "
-                          "attitude references by the full ones); its docstring says a "
-                          "combination that does not exist is refused", strict=False)
 def test_design_table_refuses_lqi_on_the_attitude_model():
     with pytest.raises(ValueError):
         table.design_table("attitude6", "lqi", ["1"], SEED)
