@@ -140,8 +140,12 @@ def main(argv=None) -> int:
         return 2
     vehicle_ref.append(vehicle)
     from .gcs.services import GcsServices
+    # --- MAVFTP files (gcs/ftp.py): the gain table as /gains.bin, replaced only if boot's checks pass ---
+    from .storage.gain_file import GainTableFile
+    gain_file = GainTableFile(eeprom, validate=lambda entries: boot.validate_gain_table(entries, model, loop_hz),
+                              is_armed=lambda: commander.armed, on_installed=gains.replace_all)
     vehicle.services = GcsServices(links, system_id=sysid, params=params, commander=commander,
-                                   view=vehicle, clock=hal.clock, missions=missions)
+                                   view=vehicle, clock=hal.clock, missions=missions, files=[gain_file])
     if missions.load_problem:
         vehicle.notify("warning", missions.load_problem)
     runner = CommandSchedule(schedule, vehicle)

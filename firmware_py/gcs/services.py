@@ -1,5 +1,6 @@
 """MAVLink services on the GCS/API links (PX4 dialect): heartbeat, telemetry streams,
-commands, parameters, and the small answers clients probe for (PING, TIMESYNC, MAVFTP NAK).
+commands, parameters, MAVFTP (gcs/ftp.py, over the files given), and the small answers clients
+probe for (PING, TIMESYNC).
 
 One ``handle_<message>`` method per message, as in PX4's mavlink_receiver, and one
 ``_cmd_<name>`` per MAV_CMD. The services know the vehicle only through a small view
@@ -25,6 +26,7 @@ from quadsitl_common.mavlink_udp import mavlink, new_codec, parse_datagram
 from ..navigation.commander import CommandResult, NavState, Outcome
 from ..storage.eeprom import WRITE_US_PER_BYTE
 from . import px4_modes
+from .ftp import HEADER as FTP_HEADER, FtpServer   # noqa: F401 - FTP_HEADER: the payload header, for tests
 
 M = mavlink
 FORCE_MAGIC = 21196             # PX4/MAVLink: param2 of ARM_DISARM that forces it
@@ -40,7 +42,7 @@ HOME_CHECK_US = 100_000
 HOME_MOVED_M = 0.5
 
 # What we really do (AUTOPILOT_VERSION.capabilities): MISSION_ITEM_INT missions, COMMAND_INT,
-# bytewise PARAM_VALUE encoding, MAVLink 2. Not: offboard setpoints, FTP (only NAKed), terrain.
+# bytewise PARAM_VALUE encoding, MAVLink 2. Not: offboard setpoints, terrain; nor FTP yet (gcs/ftp.py serves it).
 CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT |
                 M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
 FIRMWARE_VERSION = (0, 4, 0)    # major, minor, patch of this firmware: AUTOPILOT_VERSION.middleware_sw_version
@@ -52,10 +54,6 @@ UID_PREFIX = 0x5153_4954_0000_0000   # "QSIT": uid = prefix | system id, stable 
 
 ATTITUDE_ONLY_MASK = (M.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | M.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
                       | M.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE | M.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE)
-
-# FILE_TRANSFER_PROTOCOL payload header (mavlink.io/en/services/ftp.html)
-FTP_HEADER = struct.Struct("<HBBBBBBI")     # seq, session, opcode, size, req_opcode, burst, pad, offset
-FTP_NAK, FTP_ERR_FILE_NOT_FOUND = 129, 10
 
 # default streams per link [Hz] (PX4's "normal" mode rates, fewer where the data is slow)
 DEFAULT_STREAMS = {"HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "ATTITUDE": 20.0, "ATTITUDE_QUATERNION": 5.0,
@@ -140,8 +138,9 @@ def quaternion_wxyz(roll: float, pitch: float, yaw: float) -> tuple[float, float
 
 class GcsServices:
     def __init__(self, links, *, system_id: int, params, commander, view, clock,
-                 component_id: int = M.MAV_COMP_ID_AUTOPILOT1, missions=None):
+                 component_id: int = M.MAV_COMP_ID_AUTOPILOT1, missions=None, files=()):
         self.sysid, self.compid = system_id, component_id
+        self.ftp = FtpServer(files)             # MAVFTP over these VirtualFiles (none: all FileNotFound)
         self.params = params
         self.commander = commander
         self.view = view                        # VehicleView: estimate, pwm, batteries, load, health
@@ -545,21 +544,20 @@ class GcsServices:
             ls.link.send(ls.mav.timesync_encode(now * 1000, msg.ts1).pack(ls.mav))
 
     def handle_file_transfer_protocol(self, ls: LinkState, msg, now: int) -> None:
-        """No MAVFTP here: NAK every request with FileNotFound, so MAVProxy (which asks for
-        @PARAM/param.pck first) falls back to PARAM_REQUEST_LIST at once. Not ERR_Fail (MAVProxy
-        then assumes an open session) and never NoSessionsAvailable (it retries forever)."""
+        """MAVFTP (gcs/ftp.py): every reply goes back on this link to the sender, and what the
+        server has to say (an upload refused, and why) as STATUSTEXT. Files that are not served,
+        MAVProxy's @PARAM/param.pck among them, are NAKed FileNotFound, so MAVProxy falls back
+        to PARAM_REQUEST_LIST at once."""
         if msg.target_system not in (0, self.sysid) or msg.target_component not in (0, self.compid):
             return
-        payload = bytes(msg.payload)
-        if len(payload) < FTP_HEADER.size:
-            self._count_bad("short FILE_TRANSFER_PROTOCOL")
-            return
-        seq, session, opcode, *_ = FTP_HEADER.unpack_from(payload)
-        reply = FTP_HEADER.pack((seq + 1) % 65536, session, FTP_NAK, 1, opcode, 0, 0, 0) + \
-            bytes([FTP_ERR_FILE_NOT_FOUND])
-        reply += bytes(251 - len(reply))
-        ls.link.send(ls.mav.file_transfer_protocol_encode(0, msg.get_srcSystem(), msg.get_srcComponent(),
-                                                          list(reply)).pack(ls.mav))
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        result = self.ftp.handle(bytes(msg.payload), client=src, now_us=now)
+        if result.bad_input:
+            self._count_bad(result.bad_input)
+        for reply in result.replies:
+            ls.link.send(ls.mav.file_transfer_protocol_encode(0, *src, list(reply)).pack(ls.mav))
+        for notice in result.notices:
+            self.statustext(notice.severity, notice.text)
 
     def handle_set_mode(self, ls: LinkState, msg, now: int) -> None:
         """The legacy SET_MODE message: PX4 (handle_message_set_mode) runs it as DO_SET_MODE and

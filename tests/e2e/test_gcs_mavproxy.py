@@ -287,3 +287,47 @@ def test_quadsitl_tools_reach_the_vehicle_over_tcp_through_a_mavproxy_router(tmp
         except subprocess.TimeoutExpired:
             router.kill()
         run.stop()
+
+
+def test_mavproxy_ftp_lists_gets_checks_and_puts_the_gain_table(tmp_path):
+    """MAVProxy's own MAVFTP client, non-interactive (`repeat add`): `ftp list /` shows /gains.bin
+    with its size, `ftp get /gains.bin FILE` writes the bytes gcs_tools' client reads (on the API
+    link), `ftp crc /gains.bin` is our CRC32 of them, and `ftp put FILE /gains.bin` of that table is
+    installed (the vehicle says so in a STATUSTEXT)."""
+    from gcs_tools import ftp_client
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="1")
+    api = Api(run.api_port, target_system=run.instance + 1)
+    local, up = tmp_path / "gains-from-mavproxy.bin", tmp_path / "gains-to-upload.bin"
+    # MAVProxy starts while the vehicle boots; `put` fails ("Failed to open") until the file exists
+    script = ";".join(f"repeat add {period} ftp {c}" for period, c in (
+        (1, "list /"), (1.5, f"get /gains.bin {local}"), (2, "crc /gains.bin"), (2.5, f"put {up} /gains.bin")))
+    proc = subprocess.Popen([sys.executable, MAVPROXY, "--master", f"udpin:127.0.0.1:{run.gcs_port}",
+                             "--non-interactive", "--default-modules", MODULES, "--state-basedir", str(tmp_path),
+                             "--cmd", script],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            cwd=tmp_path, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    out: list[str] = []
+    threading.Thread(target=lambda: out.extend(proc.stdout), daemon=True).start()
+    try:
+        api.wait_heartbeat(timeout_s=30)
+        ours = ftp_client.read_file(api, "/gains.bin", timeout_s=20)
+        up.write_bytes(ours)
+        wanted = [re.compile(rf"^\s+gains\.bin\t{len(ours)}$", re.M),
+                  re.compile(re.escape(f"Wrote {len(ours)} bytes to {local}")),
+                  re.compile(rf"crc: /gains\.bin 0x{ftp_client.local_crc32(ours):08x}"),
+                  re.compile(re.escape(f"AP: FTP: /gains.bin written ({len(ours)} bytes)"))]
+        deadline = time.monotonic() + 40
+        while time.monotonic() < deadline and not all(w.search("".join(out)) for w in wanted):
+            time.sleep(0.2)
+    finally:
+        proc.send_signal(2)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        api.close()
+        run.stop()
+    text = "".join(out)
+    for w in wanted:
+        assert w.search(text), (w.pattern, text[-3000:])
+    assert local.read_bytes() == ours
