@@ -9,7 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-VERBS = {"arm": 0, "disarm": 0, "takeoff": 1, "land": 0, "hold": 0, "mission": 1, "rtl": 0}
+VERBS = {"arm": 0, "disarm": 0, "takeoff": 1, "land": 0, "hold": 0, "mission": 1, "rtl": 0,
+         "attitude": 3}   # attitude ROLL PITCH YAW, degrees: hold it (ALTCTL, the attitude6 entries)
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,8 @@ class CommandSchedule:
                       "takeoff": lambda: cmd.takeoff(c.args[0] if c.args else None),
                       "land": lambda: cmd.land(), "hold": lambda: cmd.hold(),
                       "mission": lambda: cmd.mission_start(int(c.args[0]) if c.args else None),
-                      "rtl": lambda: cmd.rtl()}[c.verb]()
+                      "rtl": lambda: cmd.rtl(),
+                      "attitude": lambda: cmd.attitude_hold(*(math.radians(a) for a in
+                                                              (c.args + (0.0, 0.0, 0.0))[:3]))}[c.verb]()
             self.vehicle.notify("info", f"scheduled {c.verb}: {result.outcome.name.lower()}"
                                         f"{' (' + result.reason + ')' if result.reason else ''}")

@@ -14,7 +14,7 @@ AUTO_SUB = {"READY": 1, "TAKEOFF": 2, "LOITER": 3, "MISSION": 4, "RTL": 5, "LAND
 NAV_TO_PX4: dict[str, tuple[str, str | None]] = {
     "IDLE": ("AUTO", "LOITER"), "LOITER": ("AUTO", "LOITER"), "HOLD": ("AUTO", "LOITER"),
     "MISSION": ("AUTO", "MISSION"), "RTL": ("AUTO", "RTL"), "LAND": ("AUTO", "LAND"),
-    "TAKEOFF": ("AUTO", "TAKEOFF"), "POSCTL": ("POSCTL", None)}
+    "TAKEOFF": ("AUTO", "TAKEOFF"), "POSCTL": ("POSCTL", None), "ALTCTL": ("ALTCTL", None)}
 
 # (main number, sub number) -> NavState names to try, first found wins. POSCTL sub modes 0
 # (POSCTL) and 2 (SLOW) hold position; 1 (ORBIT) is not flown here.

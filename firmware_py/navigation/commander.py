@@ -81,6 +81,7 @@ class NavState(Enum):
     RTL = "rtl"                 # AUTO.RTL
     LAND = "land"               # AUTO.LAND
     POSCTL = "posctl"           # POSCTL: without sticks it holds position, like LOITER
+    ALTCTL = "altctl"           # ALTCTL: a programmed attitude held, altitude held (seed 001 sec. 6.2)
 
 
 # NAV_DLL_ACT and GF_ACTION values (PX4 numbering) -> what the failsafe does
@@ -118,10 +119,18 @@ class Commander:
     missions : MissionService or None
         The mission in force (`mission`, `current`, `set_current`, `item_reached`, and the
         `mission_state`/`mission_mode` attributes the navigator keeps); None: no missions.
+    attitude_capable : callable() -> bool
+        Whether the controller in force can hold a programmed attitude (a gain table with
+        attitude6 entries); attitude hold is refused otherwise.
     """
 
-    def __init__(self, params, notify: Callable[[int, str], None], missions=None):
+    MAX_HOLD_TILT_RAD = math.radians(30.0)
+
+    def __init__(self, params, notify: Callable[[int, str], None], missions=None,
+                 attitude_capable: Callable[[], bool] = lambda: False):
         self.params = params
+        self.attitude_capable = attitude_capable
+        self.attitude_sp: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.notify = notify          # (MAV_SEVERITY, text) -> STATUSTEXT
         self.missions = missions
         self.armed = False
@@ -305,6 +314,25 @@ class Commander:
         self._landing = False
         self.target_ned = self._stop_point()
         self.nav = nav
+        return CommandResult(Outcome.ACCEPTED)
+
+    def attitude_hold(self, roll_rad: float, pitch_rad: float, yaw_rad: float) -> CommandResult:
+        """Hold a programmed attitude at the present altitude (seed 001 sec. 6.2, "referencias
+        programaveis" of the attitude): the horizontal position is not held, as in PX4's ALTCTL."""
+        if not self.flying:
+            return CommandResult(Outcome.DENIED, "attitude hold denied: not flying")
+        if not all(_finite(v) for v in (roll_rad, pitch_rad, yaw_rad)):
+            return CommandResult(Outcome.DENIED, "attitude hold denied: angles must be finite")
+        if max(abs(roll_rad), abs(pitch_rad)) > self.MAX_HOLD_TILT_RAD:
+            return CommandResult(Outcome.DENIED, "attitude hold denied: tilt above 30 deg")
+        if not self.attitude_capable():
+            return CommandResult(Outcome.DENIED, "attitude hold denied: no attitude6 gain entries")
+        if self.nav is not NavState.ALTCTL:
+            self._leave_mission()
+            self._landing = False
+            self.target_ned = self._stop_point()
+        self.attitude_sp = (float(roll_rad), float(pitch_rad), math.remainder(float(yaw_rad), 2 * math.pi))
+        self.nav = NavState.ALTCTL
         return CommandResult(Outcome.ACCEPTED)
 
     def rtl(self) -> CommandResult:
@@ -507,6 +535,9 @@ class Commander:
             # a take-off from POSCTL on the ground ends in POSCTL, else in AUTO.LOITER
             self.nav = NavState.POSCTL if self.ground_mode is NavState.POSCTL else NavState.LOITER
             self.notify(6, "Takeoff complete, holding")
+        if self.nav is NavState.ALTCTL:
+            return Reference(self.tracker.pos, self.tracker.vel, self.tracker.acc, self.attitude_sp[2],
+                             0.0, attitude_rad=self.attitude_sp)
         return Reference(self.tracker.pos, self.tracker.vel, self.tracker.acc, self.yaw.yaw, self.yaw.rate)
 
     # ------------------------------------------------------------------ internals: motion

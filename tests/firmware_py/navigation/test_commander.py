@@ -531,3 +531,31 @@ def test_timed_capture_stops_at_disarm_and_a_too_short_interval_is_refused():
     n = len(cmd.camera_triggers)
     sim.run(5)
     assert len(cmd.camera_triggers) == n
+
+
+def test_attitude_hold_programs_the_attitude_and_keeps_the_altitude():
+    cmd, sim = make()
+    cmd.attitude_capable = lambda: True
+    assert cmd.attitude_hold(0.0, -0.1, 0.0).outcome is Outcome.DENIED        # on the ground
+    cmd.arm()
+    cmd.takeoff(4.0)
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    r = cmd.attitude_hold(0.0, -0.1, 0.0)
+    assert r.outcome is Outcome.ACCEPTED and cmd.nav is NavState.ALTCTL
+    sim.run(1.0)
+    ref = sim.refs[-1][1]
+    assert ref.attitude_rad == pytest.approx((0.0, -0.1, 0.0))
+    assert ref.pos_ned_m[2] == pytest.approx(sim.pos[2], abs=0.5)       # height of the switch
+    assert cmd.attitude_hold(0.6, 0.0, 0.0).outcome is Outcome.DENIED      # above 30 deg
+    assert cmd.hold().outcome is Outcome.ACCEPTED and cmd.nav is NavState.LOITER
+    sim.run(0.5)
+    assert sim.refs[-1][1].attitude_rad is None
+
+
+def test_attitude_hold_needs_attitude_entries_in_the_gain_table():
+    cmd, sim = make()
+    cmd.arm()
+    cmd.takeoff(4.0)
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    r = cmd.attitude_hold(0.1, 0.0, 0.0)
+    assert r.outcome is Outcome.DENIED and "no attitude6" in r.reason
