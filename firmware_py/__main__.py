@@ -98,7 +98,7 @@ def main(argv=None) -> int:
     loop_hz = params.get("SCHED_LOOP_RATE") if not params.is_default("SCHED_LOOP_RATE") \
         else board.default_loop_hz
     model = boot.vehicle_model(params)
-    gains = boot.load_gains(eeprom, params, model, say)
+    gains = boot.load_gains(eeprom, params, model, say, loop_hz)
     sysid = params.get("MAV_SYS_ID")
 
     sim_port = args.sim_port if args.sim_port is not None else SIM_PORT + i
@@ -119,7 +119,9 @@ def main(argv=None) -> int:
     notify = lambda sev, text: vehicle_ref[0].notify(sev, text)   # noqa: E731
     # --- mission protocol (gcs/missions.py): the navigator flies the MissionService's mission ---
     missions = boot.build_missions(eeprom, dataman, system_id=sysid, notify=notify, say=say)
-    commander = Commander(params, notify, missions=missions)
+    commander = Commander(params, notify, missions=missions,
+                          attitude_capable=lambda: params.get("CTRL_TYPE") == 0 and
+                          any(e.model == "attitude6" for e in gains.entries))
     timer = MonotonicTimer()
     extra = []
     if args.debug_slow_task_us > 0:
@@ -131,7 +133,7 @@ def main(argv=None) -> int:
         extra.append(Task(slow_task, 10, 1000, priority=9, name="debug_slow"))
     try:
         vehicle = Vehicle(hal, params=params, estimator=estimator,
-                          controller_factory=lambda: boot.build_controller(params, model, gains),
+                          controller_factory=lambda: boot.build_controller(params, model, gains, loop_hz),
                           pwm_mapper=boot.build_pwm(params), commander=commander, loop_rate_hz=loop_hz,
                           timer=timer, log=lambda t: print(t, file=sys.stderr, flush=True),
                           extra_tasks=extra)
