@@ -5,6 +5,7 @@
     quadsitl mission upload|download|clear|verify|current
     quadsitl plan PATH.geojson           bike-path inspection mission (.plan + .waypoints)
     quadsitl param list|get|set|save|load|diff
+    quadsitl gains design|show|write|upload|download|verify   gain tables (seed 001 ch. IV)
     quadsitl watch | record OUT.tlog | inspect TLOG
     quadsitl report TLOG                 plots, HTML page and the metrics of seed 000 Table 5.7
     quadsitl demo                        what `make demo` runs
@@ -19,7 +20,7 @@ import importlib
 import sys
 
 # subcommand modules, in the order `quadsitl --help` lists them; each has register(sub)
-MODULES = ("sitl", "fly", "mission_cli", "planner", "params", "watch", "record", "inspect", "report", "demo")
+MODULES = ("sitl", "fly", "mission_cli", "planner", "params", "gains", "watch", "record", "inspect", "report", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:
