@@ -9,8 +9,11 @@ and the law of eq. 6.11 / 6.30 flies the entry of the current reference. Here:
 * **Bumpless switch**: when the entry changes, the difference between the old entry's and
   the new entry's output, both at the same state and reference, becomes an offset that
   decays as exp(-t / blend_s). The voltage is therefore continuous at a switch; only a step
-  of the reference itself moves it at once. ``switch_log`` records, per switch, the raw bump
-  (what an unblended switch would have stepped) and the step actually output.
+  of the reference itself moves it at once. A switch to a **Gramian** entry is the exception:
+  its plan starts from the current state and replaces the reference step, so the offset is
+  the previous output minus the new entry's first output (the output is continuous).
+  ``switch_log`` records, per switch, the raw bump (what an unblended switch would have
+  stepped) and the step actually output.
 * **Position entries** (``full12``, ``full12i``): position and velocity errors in the heading
   frame, clamped horizontal/vertical/yaw errors, reference acceleration as tilt and collective
   feed-forward (as ``state_feedback.py``). ``full12i`` adds the integrals of the N, E, D and
@@ -22,7 +25,13 @@ and the law of eq. 6.11 / 6.30 flies the entry of the current reference. Here:
   vertical law (poles at -omega_z) on top of the tilt-compensated hover volts, since the
   6-state model has no altitude.
 * **Bar-Shalom** entries may be rescaled in flight by the per-motor packs (``pack_voltages``,
-  m_i of eq. 6.44), when built with ``battery_weighting``.
+  m_i of eq. 6.44), when built with ``battery_weighting``: row i of the stored K is multiplied
+  by m_i. The stored K already holds the M it was designed with (K = M B'P^-1), so for "M from
+  the packs" design the table with M = I (``design_table(..., m_diag=(1, 1, 1, 1))``); a
+  table designed with the seed's M = diag(1, .8, .6, 1) gets both. m_i comes from
+  ``methods.battery_weights`` (1 down to 11.1 V, the seed's range [9.9, 11.1] V): a 3S pack
+  reads 12.6 V full, so the weights stay 1 until the pack is nearly empty
+  (tests/firmware_py/control/seed_runs.py, docs/notes/seed_runs.md).
 * **Gramian** entries steer to a new reference in ``gramian_s`` seconds by the open-loop law of
   eq. 4.43 planned from the state at the switch, tracked with the entry's K (u = u_eq + u*(t)
   - K (x~ - x*(t)), x* the planned trajectory), then hold with K.
@@ -178,16 +187,34 @@ class ScheduledStateFeedback:
             return ControlOutput(self._hover(), False, True)
         previous = None
         if i != self.active:
-            previous, bump = self.active, 0.0
-            old = self._law(self.active, est, ref, commit=False) if self.active is not None else None
-            self._plan = self._make_plan(i, est, ref) if self.entries[i].method == "gramian" else None
-            self.active = i
-            new = self._law(i, est, ref, commit=False)
-            if old is not None and new is not None:
-                diff = [a - b for a, b in zip(old, new)]
-                bump = max(abs(d) for d in diff)
-                if self._decay:
-                    self._offset = [o + d for o, d in zip(self._offset, diff)]
+            previous, bump, diff = self.active, 0.0, None
+            if self.entries[i].method == "gramian":
+                # Fix (seed_runs): a Gramian entry starts a plan from the current state, so
+                # its own output needs no step; the offset makes the output continuous
+                # (previous output minus the new entry's first output, plan included). The
+                # old code offset the old entry's law at the *new* reference, so the output
+                # carried the old entry's full K-step to the new reference (0.7-1.4 V on
+                # the seed's attitude schedule, decaying over blend_s): the Gramian transfer
+                # started with the very step it exists to avoid.
+                self._plan = self._make_plan(i, est, ref)
+                self.active = i
+                new = self._law(i, est, ref, commit=False)
+                if new is not None and self._last is not None:
+                    diff = [a - b for a, b in zip(self._last, new)]
+                    if self._decay:
+                        self._offset = list(diff)     # replaces: _last already holds it
+            else:
+                old = (self._law(self.active, est, ref, commit=False)
+                       if self.active is not None else None)
+                self._plan = None
+                self.active = i
+                new = self._law(i, est, ref, commit=False)
+                if old is not None and new is not None:
+                    diff = [a - b for a, b in zip(old, new)]
+                    if self._decay:
+                        self._offset = [o + d for o, d in zip(self._offset, diff)]
+            if diff is not None:
+                bump = float(max(abs(d) for d in diff))
             self._switch_bump = bump
         out = self._law(i, est, ref)
         if out is None:
