@@ -203,6 +203,17 @@ class ScheduledStateFeedback:
                     diff = [a - b for a, b in zip(self._last, new)]
                     if self._decay:
                         self._offset = list(diff)     # replaces: _last already holds it
+            elif self.active is not None and \
+                    (self.entries[self.active].model == "attitude6") != (ref.attitude_rad is not None):
+                # a change of mode (attitude hold <-> position): the old law has no meaning at
+                # the new reference, so the output is kept continuous from the last one sent
+                self._plan = None
+                self.active = i
+                new = self._law(i, est, ref, commit=False)
+                if new is not None and self._last is not None:
+                    diff = [a - b for a, b in zip(self._last, new)]
+                    if self._decay:
+                        self._offset = list(diff)
             else:
                 old = (self._law(self.active, est, ref, commit=False)
                        if self.active is not None else None)

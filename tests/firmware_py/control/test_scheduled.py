@@ -185,3 +185,16 @@ def test_bar_shalom_weights_follow_the_packs_only_when_enabled():
     hover = np.array(on._attitude_error(0, est(), ref, False)[1])
     assert abs(d_on[2] - hover[2]) < 0.5 * abs(d_off[2] - hover[2])   # motor 3 asked less
     assert d_on[0] - hover[0] == pytest.approx(d_off[0] - hover[0])
+
+
+def test_leaving_attitude_hold_for_position_hold_is_continuous():
+    hover = design_table("full12", "lqi", ["hover"], DEFAULT_MODEL)[0].entry
+    c = ScheduledStateFeedback([t.entry for t in SEED_ATT] + [hover], DEFAULT_MODEL, dt_s=DT,
+                               armed=True)
+    e = est(euler=(0.0, -0.1, 0.0), vel=(1.0, 0.0, 0.0))
+    held = c.update(e, Reference((0.0, 0.0, -2.0), attitude_rad=(0.0, -0.1, 0.0))).volts_v
+    after = c.update(e, Reference((0.0, 0.0, -2.0)))          # ALTCTL -> LOITER
+    assert not after.nonfinite and c.active == 4
+    assert max(abs(a - b) for a, b in zip(after.volts_v, held)) < 1e-6
+    back = c.update(e, Reference((0.0, 0.0, -2.0), attitude_rad=(0.0, -0.1, 0.0)))
+    assert not back.nonfinite and c.entries[c.active].model == "attitude6"
