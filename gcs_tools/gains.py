@@ -144,6 +144,14 @@ def run_design(args) -> int:
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise _Fail(f"{model} {args.method} design failed: {exc}") from None
     entries = [t.entry for t in table]
+    if args.append is not None:
+        # a table built from several designs: the entries of FILE first, then these
+        try:
+            entries = decode_table(args.append.read_bytes()) + entries
+        except OSError as exc:
+            raise _Fail(f"--append {args.append}: {exc.strerror}") from None
+        except GainTableError as exc:
+            raise _Fail(f"--append {args.append}: {exc}") from None
     try:
         data = encode_table(entries)
     except GainTableError as exc:
@@ -171,11 +179,15 @@ def run_design(args) -> int:
 def _print_design(model, args, note, reports, check, data) -> None:
     print(f"{model} {args.method} at {', '.join(args.at)}; model: {note}")
     print("law u = u_eq - K (x - x_eq); states and inputs in SI units, volts")
+    total = len(decode_table(data))
+    first = total - len(reports)              # --append: the earlier entries come first
+    if first:
+        print(f"(entries 0..{first - 1} come from {args.append})")
     for i, r in enumerate(reports):
         print()
-        print("\n".join(fmt.entry_design_text(r, i)))
+        print("\n".join(fmt.entry_design_text(r, first + i)))
     print()
-    print(f"table: {fmt.entries_text(len(reports))}, {len(data)} bytes, CRC32 {fmt.crc_text(data)}; "
+    print(f"table: {fmt.entries_text(total)}, {len(data)} bytes, CRC32 {fmt.crc_text(data)}; "
           f"fits {fmt.fits_text(len(data), fmt.board_capacities())}")
     for hz, why in check.items():
         print(f"firmware check at {hz} Hz ({LOOP_RATES[hz]}, boot.validate_gain_table on this model): "
@@ -399,6 +411,8 @@ def register(sub) -> None:
     d.add_argument("--dt", type=float, default=None, metavar="S",
                    help=f"dlqr/lqi design period [s] (default {DEFAULT_DT_S}, the 400 Hz loop)")
     d.add_argument("--out", type=Path, default=None, metavar="FILE", help="write the table bytes the firmware stores")
+    d.add_argument("--append", type=Path, default=None, metavar="FILE",
+                   help="add these entries after those of table FILE (e.g. attitude6 entries to a hover LQI)")
     d.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
     s = action("show", "print a table file or the table of an EEPROM image", run_show)

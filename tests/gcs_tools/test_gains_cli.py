@@ -292,3 +292,20 @@ def test_upload_checks_the_file_before_contacting_anyone(cli, tmp_path):
     assert code == 1 and "needs 7288 bytes" in err and "pixhawk (7088 bytes)" in err and "nothing sent" in err
     code, _, err = cli("upload", design(cli, tmp_path, "full12", "lqi"), "--board", "mega2560", *conn)
     assert code == 1 and "mega2560 (1072 bytes)" in err
+
+
+def test_design_append_builds_one_table_from_two_designs(cli, tmp_path):
+    from firmware_py.storage.gains import decode_table
+    hover, both = tmp_path / "hover.bin", tmp_path / "both.bin"
+    code, _, err = cli("design", "--model", "full12", "--method", "lqi", "--at", "hover",
+                       "--params", "savs", "--out", hover)
+    assert code == 0, err
+    code, out, err = cli("design", "--model", "attitude6", "--method", "elkrief", "--at", "1,2,3,4",
+                         "--params", "savs", "--append", hover, "--out", both)
+    assert code == 0, err
+    assert "table: 5 entries" in out and "entry 4: at 4" in out
+    entries = decode_table(both.read_bytes())
+    assert [e.model for e in entries] == ["full12i"] + ["attitude6"] * 4
+    code, _, err = cli("design", "--model", "attitude6", "--method", "elkrief", "--at", "1",
+                       "--params", "savs", "--append", tmp_path / "missing.bin")
+    assert code == 1 and "--append" in err and "missing.bin" in err
