@@ -3,5 +3,5 @@ import runpy
 from pathlib import Path
 
 HERE = Path(__file__).parent
-for name in ("plant_bench.py", "firmware_bench.py", "gcs_bench.py"):
+for name in ("plant_bench.py", "firmware_bench.py", "gcs_bench.py", "gains_bench.py"):
     runpy.run_path(str(HERE / name), run_name="__main__")
