@@ -10,9 +10,11 @@ process at 400 Hz on truth, through the ESC/PWM mapping (eq. 6.62), with tables 
   air at 5 m, at rest, with the attitude x0 = 1.10 x_eq,1 and its rotors spun up to the
   thrust that holds that tilt (``airborne_plant``): the seed's own initial condition at
   t = 0. The collective holds 5 m (attitude-hold mode of the scheduled law).
-* **position and attitude** (12-state, sec. 6.1): Batz-Kleinman tables (tau 0.8, 2.0 and a
-  sweep below the seed's minimum 0.6) through x_eq,1..4 of eq. 6.1-6.4 from
-  x0 = 1.10 x_eq,1 (1.1 m up).
+* **position and attitude** (12-state, sec. 6.1): x_eq,1..4 of eq. 6.1-6.4 from
+  x0 = 1.10 x_eq,1 (1.1 m up), one table per method design_table offers for full12 (lqr,
+  elkrief, bar-shalom, batz-kleinman tau 0.8, gramian with GT_GRAM_T = 5 s, dlqr, lqi on
+  full12i), labelled variants (Elkrief / Bar-Shalom at other lambda*, the Gramian with the
+  plan held at mid-tick), and Batz-Kleinman tau 2.0 and a sweep below the seed's minimum 0.6.
 * **Bar-Shalom vs Elkrief with per-motor packs** (sec. 6.2.6): four packs at different
   charge (``per_motor_plant``), the controller's ``pack_voltages`` fed from the plant's
   pack voltages at 10 Hz, the attitude schedule repeated.
@@ -30,8 +32,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from firmware_py.control.design.presets import (ATTITUDE_REFS, FULL_REFS, INITIAL_PERTURBATION,
-                                                SEGMENT_S, SEED_POLES_ATTITUDE)
+from firmware_py.control.design.presets import (ATTITUDE_REFS, BAR_SHALOM_M, FULL_REFS,
+                                                INITIAL_PERTURBATION, SEGMENT_S,
+                                                SEED_POLES_ATTITUDE)
 from firmware_py.control.design.table import design_table, stability_margin
 from firmware_py.control.pwm import PwmMapper
 from firmware_py.control.scheduled import ScheduledStateFeedback
@@ -54,6 +57,11 @@ LQR_FAST_POLE = 20.0
 LQR_POLES = tuple(-LQR_FAST_POLE if abs(p) > 1000.0 else p for p in SEED_POLES_ATTITUDE)
 BK_TAUS = (0.8, 2.0)                       # sec. 6.1.4
 BK_SWEEP = (0.6, 0.5, 0.4, 0.3, 0.2)       # at and below the seed's minimum tau = 0.6
+POSITION_METHODS = ("lqr", "elkrief", "bar-shalom", "batz-kleinman", "gramian", "dlqr", "lqi")
+POSITION_CRASHES = ("elkrief", "bar-shalom")   # full12 at the seed's lambda*: see seed_runs.md
+GRAM_T_S = 5.0                             # GT_GRAM_T: a Gramian entry reaches a new reference
+ELKRIEF_LAM_ABOVE = 9.81                   # the bound on full12 is g = 9.80665: barely above it
+ELKRIEF_LAM_BELOW = 2.5                    # below the bound (outside design_table): poles -5
 PACK_SOC = (1.0, 0.8, 0.6, 1.0)            # sec. 6.2.6: the charges behind M = diag(1, .8, .6, 1)
 PACK_PERIOD_S = 0.1                        # pack voltages to the controller at 10 Hz
 CRASH_TILT_DEG = 80.0                      # a flight is stopped (crashed) beyond this tilt
@@ -323,12 +331,101 @@ def position_reference(t0: float = 0.0):
     return ref
 
 
+def position_table(method: str, **kw):
+    """The full12 table of ``method`` at x_eq,1..4 (lqi: full12i), design_table's defaults
+    (batz-kleinman and gramian: tau = T = 0.8 s) unless ``kw`` says otherwise."""
+    return design_table("full12", method, REFS, DEFAULT_MODEL, **kw)
+
+
+def fly_position_table(entries, duration_s: float = 4 * SEGMENT_S, controller=None,
+                       **ctrl_kw) -> Flight:
+    """``entries`` (or a ready ``controller``) through x_eq,1..4 from 1.1 x_eq,1 (1.1 m up,
+    level, at rest). ``ctrl_kw`` (e.g. ``UNCLAMPED``) go to the controller; Gramian entries
+    steer in GRAM_T_S unless ``gramian_s`` is given."""
+    ctrl_kw.setdefault("gramian_s", GRAM_T_S)
+    ctrl = controller if controller is not None else controller_for(entries, **ctrl_kw)
+    plant = airborne_plant(position_x0(), (0.0, 0.0, 0.0))
+    return fly(ctrl, position_reference(), duration_s, plant)
+
+
 def fly_position(tau: float, duration_s: float = 4 * SEGMENT_S, **ctrl_kw) -> Flight:
     """The 12-state Batz-Kleinman table of ``tau`` through x_eq,1..4 from 1.1 x_eq,1.
     ``ctrl_kw`` (e.g. ``UNCLAMPED``) go to the controller."""
-    tab = design_table("full12", "batz-kleinman", REFS, DEFAULT_MODEL, tau=tau)
-    plant = airborne_plant(position_x0(), (0.0, 0.0, 0.0))
-    return fly(controller_for(tab, **ctrl_kw), position_reference(), duration_s, plant)
+    return fly_position_table(position_table("batz-kleinman", tau=tau), duration_s, **ctrl_kw)
+
+
+def elkrief_below_bound(lam: float, m_diag=None) -> list:
+    """LABELLED VARIANT, not a design_table table: Elkrief's law (eq. 4.34-4.36: A^ = -(A +
+    lambda* I), A^P + PA^' = -BB', K = M B'P^-1; M = I unless ``m_diag``, Bar-Shalom) at a
+    lambda* *below* the seed's bound (eq. 4.33, lambda* > max row/column sum of |A|, which
+    design_table enforces; on full12 that sum is g = 9.81 from the U' = -g theta, V' = g phi
+    entries). The bound is Gershgorin's sufficient condition for A^ to be stable; full12's A
+    at hover is nilpotent (every eigenvalue 0), so A^ has eigenvalues -lambda* and the closed
+    loop A - BK = -lambda* I - P(A + lambda* I)'P^-1 has its poles at -2 lambda* for any
+    lambda* > 0. Returns GainEntry objects at x_eq,1..4 (method "elkrief"/"bar-shalom")."""
+    import dataclasses
+    from scipy.linalg import solve_continuous_lyapunov
+    method = "elkrief" if m_diag is None else "bar-shalom"
+    out = []
+    for te in position_table("elkrief"):          # the same linearisation and entry layout
+        A, B = te.lin.A, te.lin.B
+        P = solve_continuous_lyapunov(-(A + lam * np.eye(A.shape[0])), -B @ B.T)
+        K = B.T @ np.linalg.inv(P)
+        if m_diag is not None:
+            K = np.diag(np.asarray(m_diag, dtype=float)) @ K
+        out.append(dataclasses.replace(te.entry, method=method, K=K))
+    return out
+
+
+def midpoint_gramian(ctrl: ScheduledStateFeedback) -> ScheduledStateFeedback:
+    """LABELLED VARIANT (the fix suggested for scheduled.py, applied from outside): the
+    Gramian plan's control held over each tick at its mid-tick value, u_k = -B' w(t_k + dt/2)
+    = -B' e^(-A' dt/2) w_k, instead of its start-of-tick value -B' w_k. scheduled.py uses the
+    same B' in the output (``_B_T_w``) and in the plan's ZOH propagation (``_advance_plan``),
+    so replacing the stored B' by B' e^(-A' dt/2) changes both. Idempotent."""
+    from scipy.linalg import expm
+    from firmware_py.control.design.models import linearize
+    for i, m in ctrl._gram.items():
+        e = ctrl.entries[i]
+        lin = linearize(e.model, ctrl.model, e.x_eq, e.u_eq)
+        m["B_T"] = lin.B.T @ expm(-lin.A.T * ctrl.dt_s / 2.0)
+    return ctrl
+
+
+def position_variants() -> dict:
+    """label -> (entries, controller or None): the labelled variants of the method runs."""
+    gram = position_table("gramian")
+    return {
+        f"elkrief lam {ELKRIEF_LAM_ABOVE:g}":
+            (position_table("elkrief", lam=ELKRIEF_LAM_ABOVE), None),
+        f"elkrief lam {ELKRIEF_LAM_BELOW:g} (below bound)":
+            (elkrief_below_bound(ELKRIEF_LAM_BELOW), None),
+        f"bar-shalom lam {ELKRIEF_LAM_BELOW:g} (below bound)":
+            (elkrief_below_bound(ELKRIEF_LAM_BELOW, m_diag=BAR_SHALOM_M), None),
+        "gramian mid-tick plan (fix)":
+            (gram, midpoint_gramian(controller_for(gram, gramian_s=GRAM_T_S))),
+    }
+
+
+def gramian_plan_end(T_s: float = GRAM_T_S, step_m: float = 1.0, midpoint: bool = False,
+                     dt_s: float = DT_S) -> np.ndarray:
+    """The state at which scheduled.py's Gramian plan ends (linear model, no plant): the
+    plan of a ``step_m`` forward step propagated as the controller does (x <- Phi x + Gam u,
+    u = -B' w, w <- e^(-A' dt) w), or with the mid-tick control (``midpoint``). Exactly, the
+    plan (eq. 4.43) ends at 0."""
+    from scipy.linalg import expm
+    from firmware_py.control.design import methods
+    lin = position_table("gramian")[1].lin
+    A, B = lin.A, lin.B
+    Pc, eAT = methods.controllability_gramian(lin, T_s)
+    x = np.zeros(A.shape[0]); x[0] = -step_m
+    w = eAT.T @ np.linalg.solve(Pc, eAT @ x)
+    Phi, Gam = methods.discretize(lin, dt_s)
+    G, H = expm(-A.T * dt_s), (expm(-A.T * dt_s / 2.0) if midpoint else np.eye(A.shape[0]))
+    for _ in range(int(round(T_s / dt_s))):
+        x = Phi @ x + Gam @ (-(B.T @ (H @ w)))
+        w = G @ w
+    return x
 
 
 # the seed's law has no error clamps; the firmware clamps the position error at 1 m and the
@@ -478,6 +575,64 @@ def position_rows(tau, segs: list[Segment], f: Flight) -> list[str]:
     return rows
 
 
+POS_METHOD_HEAD = ("| method | x_eq | RMS err [m] | last 1 s [m] | at end [m] | t90 [s] | "
+                   "t98 [s] | overshoot [%] | dip [cm] | alt dev [cm] | peak V | min V | max tilt [deg] | "
+                   "saturated [%] |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def method_rows(label: str, segs: list[Segment], f: Flight) -> list[str]:
+    """Rows of POS_METHOD_HEAD; the segment a crash ends shows "crashed at" instead of its
+    errors (dip and alt dev: horizontal moves, x_eq,2 and x_eq,3, only)."""
+    rows = []
+    for s in segs:
+        sel = (f.t >= s.index * SEGMENT_S) & (f.t < (s.index + 1) * SEGMENT_S)
+        horiz = s.k in (2, 3)
+        dip = f"{100 * s.dip_m:.1f}" if horiz else "-"
+        dev = f"{100 * s.alt_dev_m:.1f}" if horiz else "-"
+        tail = (f"{dip} | {dev} | {s.peak_v:.3f} | {s.min_v:.3f} | {s.tilt_max_deg:.1f} | "
+                f"{100 * f.saturated[sel].mean():.1f} |")
+        if f.crashed_at is not None and f.crashed_at < (s.index + 1) * SEGMENT_S:
+            rows.append(f"| {label} | {s.k} | crashed at {f.crashed_at:.2f} s | | | | | | {tail}")
+        else:
+            rows.append(f"| {label} | {s.k} | {s.rms:.3f} | {s.final:.3f} | {s.end:.3f} | "
+                        f"{_fmt(s.t90_s)} | {_fmt(s.t98_s)} | {100 * s.overshoot:.0f} | {tail}")
+    return rows
+
+
+def table_summary(label: str, entries, f: Flight) -> str:
+    """Poles (slowest/fastest of the continuous loop at x_eq,2), largest |z| at 400 Hz, least
+    damping with the 20 ms rotor lag, largest gain, crash, wall."""
+    from firmware_py.control.design import methods
+    from firmware_py.control.design.models import linearize
+    es = [e.entry if hasattr(e, "entry") else e for e in entries]
+    e = es[1]
+    lin = linearize(e.model, DEFAULT_MODEL, e.x_eq, e.u_eq)
+    p = methods.closed_loop_poles(lin.A, lin.B, np.asarray(e.K))
+    mz = max(stability_margin(x, DEFAULT_MODEL, DT_S) for x in es)
+    return (f"{label}: poles {-p.real.max():.2f}..{-p.real.min():.2f} rad/s (-Re), max |z| "
+            f"{mz:.4f}, least damping with lag {least_damping(e):.3f}, max |K| "
+            f"{np.abs(e.K).max():.3f} (X: {np.abs(np.asarray(e.K)[:, 0]).max():.3f} V/m), "
+            f"crashed {_fmt(f.crashed_at, '.2f')}, saturated {100 * f.saturated.mean():.1f} %, "
+            f"wall {f.wall_s:.1f} s")
+
+
+def lqi_linear_overshoot(step_m: float = 1.0) -> float:
+    """Overshoot (fraction) of the full12i LQI on a ``step_m`` forward step in the linear
+    ZOH model at 400 Hz, integrators of the position error as the firmware runs them."""
+    from firmware_py.control.design import methods
+    e = position_table("lqi")[1]
+    K = np.asarray(e.entry.K)
+    Phi, Gam = methods.discretize(position_table("dlqr")[1].lin, DT_S)
+    x, it, peak = np.zeros(12), np.zeros(4), -step_m
+    x[0] = -step_m
+    for _ in range(int(round(SEGMENT_S / DT_S))):
+        u = -K @ np.concatenate([x, it])
+        it += np.array([x[0], x[1], x[2], x[5]]) * DT_S
+        x = Phi @ x + Gam @ u
+        peak = max(peak, x[0])
+    return peak / step_m
+
+
 def pack_row(p: PackFigures) -> str:
     def t4(v, spec):
         return " / ".join(format(x, spec) for x in v)
@@ -548,6 +703,11 @@ def main(argv=None) -> int:
     for tm in (7.5, 12.5, 17.5):
         k = int(round(tm / DT_S))
         print(f"Gramian: volts at t = {tm} s: " + ", ".join(f"{x:.4f}" for x in g.volts[k]))
+    gm = fly(midpoint_gramian(controller_for(attitude_table("gramian"))), attitude_reference(),
+             4 * SEGMENT_S, airborne_plant((0.0, 0.0, -ATT_ALT_M), attitude_x0()))
+    print("Gramian with the plan held at mid-tick (midpoint_gramian, the suggested fix): error "
+          "at the end of each segment [deg]: "
+          + ", ".join(f"{s.end:.4f}" for s in segments(gm, 0.0, 4, "attitude")))
     f, t0 = fly_takeoff_then_attitude("elkrief")
     print(f"\ntake-off variant (hover LQI to {ATT_ALT_M:g} m, 1.1 x_eq,1 held {HOLD_X0_S:g} s, "
           f"elkrief from t0 = {t0:g} s; wall {f.wall_s:.1f} s):\n")
@@ -556,13 +716,40 @@ def main(argv=None) -> int:
     print("\n" + SWITCH_HEAD)
     print("\n".join(switch_rows("elkrief (take-off)", f)))
 
-    print("\n## Position and attitude (12-state Batz-Kleinman, sec. 6.1)\n")
+    print("\n## Position and attitude (12-state, sec. 6.1): every method\n")
+    elk = position_table("elkrief")[1]
+    print(f"elkrief on full12: mu bound {elk.design.info['mu_bound']:.5f} (= g), lambda* "
+          f"{elk.design.info['lambda']:.5f}, poles at {np.round(elk.design.poles.real.min(), 2)}.."
+          f"{np.round(elk.design.poles.real.max(), 2)} rad/s; a 1 m step asks "
+          f"{np.abs(np.asarray(elk.entry.K)[:, 0]).max():.1f} V differential (ESC range 0..5 V)")
+    print(f"lqi linear model, 1 m step: overshoot {100 * lqi_linear_overshoot():.0f} %")
+    for T in (1.0, 2.0, GRAM_T_S, 10.0):
+        a, b = gramian_plan_end(T), gramian_plan_end(T, midpoint=True)
+        print(f"gramian plan of a 1 m step, T = {T:g} s: ends at X {100 * a[0]:+.2f} cm, U "
+              f"{100 * a[6]:+.2f} cm/s as scheduled.py propagates it; mid-tick "
+              f"{100 * b[0]:+.4f} cm")
+    print("\n" + POS_METHOD_HEAD)
+    notes, switches, by_method = [], [], {}
+    runs = [(m, position_table(m), None) for m in POSITION_METHODS]
+    runs += [(label, ents, ctrl) for label, (ents, ctrl) in position_variants().items()]
+    for label, ents, ctrl in runs:
+        f = fly_position_table(ents, controller=ctrl)
+        by_method[label] = f
+        print("\n".join(method_rows(label, segments(f, 0.0, 4, "position"), f)))
+        notes.append(table_summary(label, ents, f))
+        switches += switch_rows(label, f)
+    print("\n" + "\n".join(f"* {n}" for n in notes))
+    print("\nswitch log\n")
+    print(SWITCH_HEAD)
+    print("\n".join(switches))
+
+    print("\n## Position and attitude (12-state Batz-Kleinman, tau sweep)\n")
     print(POS_HEAD)
     notes = []
     for tau, kw, label in ([(t, {}, str(t)) for t in BK_TAUS]
                            + [(t, UNCLAMPED, f"{t} unclamped") for t in BK_TAUS]
                            + [(t, {}, str(t)) for t in (0.7, 0.65) + BK_SWEEP]):
-        f = fly_position(tau, **kw)
+        f = by_method["batz-kleinman"] if (tau == 0.8 and not kw) else fly_position(tau, **kw)
         print("\n".join(position_rows(label, segments(f, 0.0, 4, "position"), f)))
         notes.append(f"tau {label}: crashed at {_fmt(f.crashed_at, '.2f')} s, max tilt "
                      f"{f.tilt_deg.max():.0f} deg, wall {f.wall_s:.1f} s")

@@ -31,11 +31,28 @@ def attitude():
 
 
 @pytest.fixture(scope="module")
-def position():
-    """label -> (flight, segments) of the 12-state Batz-Kleinman runs."""
-    runs = {"0.8": (0.8, {}), "2.0": (2.0, {}), "2.0 unclamped": (2.0, sr.UNCLAMPED),
-            "0.7": (0.7, {}), "0.65": (0.65, {}), "0.5": (0.5, {})}
+def position_methods():
+    """label -> (entries, flight, segments) of the 12-state schedule, one table per method of
+    design_table (sr.POSITION_METHODS) and the labelled variants (sr.position_variants)."""
     out = {}
+    for m in sr.POSITION_METHODS:
+        tab = sr.position_table(m)
+        f = sr.fly_position_table(tab)
+        out[m] = (tab, f, sr.segments(f, 0.0, 4, "position"))
+    for label, (ents, ctrl) in sr.position_variants().items():
+        f = sr.fly_position_table(ents, controller=ctrl)
+        out[label] = (ents, f, sr.segments(f, 0.0, 4, "position"))
+    return out
+
+
+@pytest.fixture(scope="module")
+def position(position_methods):
+    """label -> (flight, segments) of the 12-state Batz-Kleinman runs ("0.8" is the
+    batz-kleinman method run: design_table's full12 default tau is 0.8)."""
+    runs = {"2.0": (2.0, {}), "2.0 unclamped": (2.0, sr.UNCLAMPED),
+            "0.7": (0.7, {}), "0.65": (0.65, {}), "0.5": (0.5, {})}
+    _, f8, s8 = position_methods["batz-kleinman"]
+    out = {"0.8": (f8, s8)}
     for label, (tau, kw) in runs.items():
         f = sr.fly_position(tau, **kw)
         out[label] = (f, sr.segments(f, 0.0, 4, "position"))
@@ -227,6 +244,171 @@ def test_tau_below_0_7_crashes_on_the_first_1_m_step(position):
         f, segs = position[label]
         assert f.crashed_at is not None and 5.0 < f.crashed_at < 5.3, (label, f.crashed_at)
         assert segs[0].final < 0.01                          # the hover itself was fine
+
+
+# --------------------------------------------------------------------------- 12-state: every method
+FLYING = [m for m in sr.POSITION_METHODS if m not in sr.POSITION_CRASHES]
+GAIN_LAWS = ["lqr", "batz-kleinman", "dlqr", "lqi"]
+BELOW = f"elkrief lam {sr.ELKRIEF_LAM_BELOW:g} (below bound)"
+BS_BELOW = f"bar-shalom lam {sr.ELKRIEF_LAM_BELOW:g} (below bound)"
+ABOVE = f"elkrief lam {sr.ELKRIEF_LAM_ABOVE:g}"
+GRAM_FIX = "gramian mid-tick plan (fix)"
+
+
+def _poles(entry):
+    from firmware_py.control.design import methods
+    from firmware_py.control.design.models import linearize
+    lin = linearize(entry.model, DEFAULT_MODEL, entry.x_eq, entry.u_eq)
+    return methods.closed_loop_poles(lin.A, lin.B, np.asarray(entry.K))
+
+
+def _entry(e):
+    return e.entry if hasattr(e, "entry") else e
+
+
+@pytest.mark.parametrize("method", FLYING + [BELOW, BS_BELOW, GRAM_FIX])
+def test_full12_flies_the_schedule_and_holds_each_reference(position_methods, method):
+    """Hover at 1 m, 1 m forward, 1 m right, climb 2 m (under the 0.5 m altitude clamp): no
+    crash, each move done within its segment, the reference held in its last second (the
+    Gramian arrives at the end of the segment by design: its climb is still 15 cm off in the
+    last second, 6 mm at the end)."""
+    tab, f, segs = position_methods[method]
+    assert f.crashed_at is None
+    assert f.t[-1] == pytest.approx(20.0 - sr.DT_S)
+    assert [s.k for s in segs] == [1, 2, 3, 4]
+    assert max(stability_margin(_entry(e), DEFAULT_MODEL, sr.DT_S) for e in tab) < 1.0
+    assert f.tilt_deg.max() < 60.0                          # measured <= 56.3 deg (batz-kleinman)
+    for s, rms in zip(segs, (0.08, 0.7, 0.7, 1.5)):         # measured <= 0.061 / 0.639 / 1.406 m
+        assert s.rms < rms, (s.k, s.rms)
+        assert s.t90_s is not None and s.t90_s < 4.5, (s.k, s.t90_s)
+        gram = method.startswith("gramian")
+        assert s.final < (0.2 if gram and s.k == 4 else 0.03), (s.k, s.final)   # <= 0.022 m
+        assert s.end < 0.05, (s.k, s.end)                   # measured <= 0.035 m (gramian)
+
+
+@pytest.mark.parametrize("method", sr.POSITION_CRASHES)
+def test_full12_elkrief_and_bar_shalom_at_the_seeds_lambda_crash_on_the_first_1_m_step(
+        position_methods, method):
+    """Documented failure. On full12 max row/column sum of |A| is g (U' = -g theta, V' = g
+    phi), so lambda* = g + 1 = 10.81 and Elkrief's poles sit at -2 lambda* = -21.6 rad/s, all
+    twelve: that asks 60.8 V per metre of position error (the 1 m step: +-60.8 V on a 0..5 V
+    ESC) and, with the 20 ms rotor lag, leaves a loop damped 0.05. The motors saturate at the
+    step and the vehicle flips (tilt past 80 deg) within 0.1 s. The hover segment is held."""
+    tab, f, segs = position_methods[method]
+    d = tab[1].design
+    assert d.info["mu_bound"] == pytest.approx(DEFAULT_MODEL.g, abs=1e-6)
+    assert d.info["lambda"] == pytest.approx(DEFAULT_MODEL.g + 1.0, abs=1e-6)
+    if method == "elkrief":
+        assert np.allclose(d.poles.real, -2.0 * d.info["lambda"], atol=0.05)
+    assert np.abs(np.asarray(tab[1].entry.K)[:, 0]).max() > 40.0      # 60.8 V/m
+    assert sr.least_damping(tab[1].entry) < 0.1                       # 0.046 / 0.050
+    assert f.crashed_at is not None and 5.0 < f.crashed_at < 5.2      # 5.10 s
+    assert f.saturated[f.t >= 5.0].mean() > 0.9
+    assert segs[0].final < 0.01 and segs[0].peak_v < 3.5
+
+
+def test_full12_no_lambda_the_elkrief_bound_allows_flies(position_methods):
+    """The bound (lambda* > g) keeps the poles beyond -19.6 rad/s: design_table refuses
+    lambda* at the bound, and lambda* = 9.81, just above it, crashes like the seed's 10.81."""
+    bound = position_methods["elkrief"][0][1].design.info["mu_bound"]     # 9.80665 = g
+    with pytest.raises(ValueError, match="must exceed"):
+        sr.position_table("elkrief", lam=bound)
+    tab, f, _ = position_methods[ABOVE]
+    assert np.allclose(tab[1].design.poles.real, -2.0 * sr.ELKRIEF_LAM_ABOVE, atol=0.05)
+    assert f.crashed_at is not None and 5.0 < f.crashed_at < 5.2
+
+
+def test_full12_elkrief_below_the_bound_flies_with_poles_at_minus_2_lambda(position_methods):
+    """Labelled variant (sr.elkrief_below_bound, not design_table): eq. 4.33 is sufficient
+    only; full12's A is nilpotent, so any lambda* > 0 places every pole at -2 lambda*.
+    lambda* = 2.5 (poles at -5 rad/s, Batz-Kleinman 0.8's range) flies the schedule without
+    overshoot, tilting 20 deg, commands within 2.68-3.28 V; Bar-Shalom with the seed's M
+    on the same P flies too."""
+    ents, f, segs = position_methods[BELOW]
+    assert np.allclose(_poles(ents[1]).real, -2.0 * sr.ELKRIEF_LAM_BELOW, atol=0.05)
+    for s in segs:
+        assert s.final < 0.005 and s.overshoot < 0.02, (s.k, s.final, s.overshoot)
+    for s in segs[1:3]:
+        assert 1.2 < s.t90_s < 1.8 and 15.0 < s.tilt_max_deg < 25.0   # 1.44 s, 20.5 deg
+    assert max(s.peak_v for s in segs) < 3.5 and min(s.min_v for s in segs) > 2.5
+    _, fb, sb = position_methods[BS_BELOW]
+    assert fb.crashed_at is None and max(s.final for s in sb) < 0.005
+
+
+def test_full12_lqr_and_dlqr_move_1_m_in_under_2_s_tilting_20_deg_without_a_dip(
+        position_methods):
+    """Bryson on the physical maxima (0.30 m, 0.15 m altitude, 12 deg, 0.8 V): the 1 m step
+    asks 1.9 (lqr) / 1.6 (dlqr) V at once, commands 0.97-4.74 V, tilt 19 deg, and the tight
+    altitude weight holds the height (it rises 1.4 cm rather than dips)."""
+    for m in ("lqr", "dlqr"):
+        _, f, segs = position_methods[m]
+        for s in segs[1:]:
+            assert s.t98_s < 2.0 and s.overshoot < 0.02, (m, s.k, s.t98_s)
+        for s in segs[1:3]:
+            assert 15.0 < s.tilt_max_deg < 25.0 and s.dip_m < 0.005 and s.alt_dev_m < 0.03
+            assert 4.2 < s.peak_v < 4.9 and 0.8 < s.min_v < 1.5
+        assert not f.saturated.any()
+
+
+def test_full12_lqi_overshoots_a_third_on_each_1_m_step_from_its_integrators(position_methods):
+    """The integral of the position error gathered during the move carries the vehicle past
+    the target: 33 % in the plant, 35 % in the linear model (so it is the design, not the
+    plant); the step itself saturates a motor for a few ticks. The fastest t90 (0.78 s)."""
+    _, f, segs = position_methods["lqi"]
+    assert 0.3 < sr.lqi_linear_overshoot() < 0.4
+    for s in segs[1:3]:
+        assert 0.25 < s.overshoot < 0.45 and s.t90_s < 1.0, (s.k, s.overshoot, s.t90_s)
+        sel = (f.t >= s.index * sr.SEGMENT_S) & (f.t < (s.index + 1) * sr.SEGMENT_S)
+        assert 0.0 < f.saturated[sel].mean() < 0.02        # 0.3 % of the ticks
+    assert max(s.final for s in segs) < 0.02
+
+
+def test_full12_gramian_arrives_at_the_end_of_each_segment_with_barely_moving_controls(
+        position_methods):
+    """GT_GRAM_T = 5 s: every move takes the whole segment (t90 3.6-4.2 s), tilting 2 deg,
+    commands within 2.82-2.87 V, and the switches step the output by nothing."""
+    _, f, segs = position_methods["gramian"]
+    for s in segs:
+        assert s.t90_s > 3.4, (s.k, s.t90_s)
+        assert s.peak_v < 2.87 and s.min_v > 2.81
+    for s in segs[1:3]:
+        assert s.final > 0.005                              # still arriving in the last second
+        assert s.tilt_max_deg < 3.0 and s.dip_m < 0.005
+    assert max(sw.step_v for sw in f.switch_log) < 1e-3
+
+
+def test_full12_gramian_plan_ends_3_5_cm_past_the_target_scheduled_zoh_bug(position_methods):
+    """Documented bug in scheduled.py (not edited here; see seed_runs.md): the plan holds
+    u = -B' w(t_k) over each tick (start-of-tick value) and propagates itself with that ZOH,
+    so it does not end at the reference: 3.5 cm past it at 2.1 cm/s for a 1 m step with
+    T = 5 s (error ~ dt / T: 17.5 cm at T = 1 s). The flight ends each 1 m move 3.4 cm past
+    (3 % overshoot). Held at mid-tick (sr.midpoint_gramian) it ends within 0.3 mm. When
+    scheduled.py is fixed the "gramian" figures become the variant's: update this test."""
+    end = sr.gramian_plan_end(sr.GRAM_T_S)
+    assert 0.03 < end[0] < 0.04 and end[6] > 0.015
+    assert abs(sr.gramian_plan_end(sr.GRAM_T_S, midpoint=True)[0]) < 1e-4
+    assert sr.gramian_plan_end(1.0)[0] > 4.0 * end[0]
+    _, _, segs = position_methods["gramian"]
+    _, _, fixed = position_methods[GRAM_FIX]
+    for s, x in zip(segs[1:3], fixed[1:3]):
+        assert 0.02 < s.end < 0.05 and s.overshoot > 0.01, (s.k, s.end, s.overshoot)
+        assert x.end < 0.002 and x.overshoot < 0.005, (x.k, x.end, x.overshoot)
+
+
+@pytest.mark.parametrize("method", GAIN_LAWS)
+def test_full12_switches_carry_no_gain_bump_only_the_reference_step(position_methods, method):
+    """full12's A and B do not depend on position, so every entry of a table has the same K:
+    bump_v is 0 and the output step at a switch is K times the reference step (clamped at
+    1 m and 0.5 m), e.g. the 1 m step x |K_X| (lqr 1.89 V; lqi 2.9 V, saturating)."""
+    tab, f, _ = position_methods[method]
+    Ks = [np.asarray(e.entry.K) for e in tab]
+    assert all(np.allclose(K, Ks[0], rtol=0.0, atol=1e-9) for K in Ks)
+    log = f.switch_log
+    assert [(sw.time_us, sw.from_index, sw.to_index) for sw in log] == \
+        [(5_000_000, 0, 1), (10_000_000, 1, 2), (15_000_000, 2, 3)]
+    assert max(sw.bump_v for sw in log) < 1e-9
+    kx = np.abs(Ks[0][:, 0]).max()
+    assert log[0].step_v == pytest.approx(min(kx, DEFAULT_MODEL.hover_volts()[0]), rel=0.02)
 
 
 # --------------------------------------------------------------------------- packs
