@@ -360,7 +360,11 @@ class ScheduledStateFeedback:
         Pc, eAT = controllability_gramian(lin, self.gramian_s)
         Phi, Gam = discretize(lin, self.dt_s)
         return {"Pc_inv": np.linalg.inv(Pc), "eAT": eAT, "eATt": eAT.T,
-                "G": expm(-lin.A.T * self.dt_s), "Phi": Phi, "Gam": Gam, "B_T": lin.B.T}
+                "G": expm(-lin.A.T * self.dt_s), "Phi": Phi, "Gam": Gam,
+                # the plan's control is held over each tick at its mid-tick value,
+                # -B' e^(-A' dt/2) w_k: held at the start-of-tick value the zero-order hold
+                # drifts by O(dt/T) and a 1 m step ended 3.5 cm past the target (T = 5 s)
+                "B_T": lin.B.T @ expm(-lin.A.T * self.dt_s / 2.0)}
 
     def _make_plan(self, i: int, est: StateEstimate, ref: Reference) -> _Plan:
         m = self._gram[i]

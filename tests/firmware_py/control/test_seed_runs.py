@@ -377,22 +377,15 @@ def test_full12_gramian_arrives_at_the_end_of_each_segment_with_barely_moving_co
     assert max(sw.step_v for sw in f.switch_log) < 1e-3
 
 
-def test_full12_gramian_plan_ends_3_5_cm_past_the_target_scheduled_zoh_bug(position_methods):
-    """Documented bug in scheduled.py (not edited here; see seed_runs.md): the plan holds
-    u = -B' w(t_k) over each tick (start-of-tick value) and propagates itself with that ZOH,
-    so it does not end at the reference: 3.5 cm past it at 2.1 cm/s for a 1 m step with
-    T = 5 s (error ~ dt / T: 17.5 cm at T = 1 s). The flight ends each 1 m move 3.4 cm past
-    (3 % overshoot). Held at mid-tick (sr.midpoint_gramian) it ends within 0.3 mm. When
-    scheduled.py is fixed the "gramian" figures become the variant's: update this test."""
-    end = sr.gramian_plan_end(sr.GRAM_T_S)
-    assert 0.03 < end[0] < 0.04 and end[6] > 0.015
+def test_full12_gramian_plan_ends_at_the_target(position_methods):
+    """The plan holds its control over each tick at the mid-tick value (scheduled.py): held at
+    the start-of-tick value, as it first was, the zero-order hold ended a 1 m step 3.5 cm past
+    the target at 2.1 cm/s with T = 5 s (error ~ dt / T: 17.5 cm at T = 1 s)."""
+    assert 0.03 < sr.gramian_plan_end(sr.GRAM_T_S)[0] < 0.04              # the old hold
     assert abs(sr.gramian_plan_end(sr.GRAM_T_S, midpoint=True)[0]) < 1e-4
-    assert sr.gramian_plan_end(1.0)[0] > 4.0 * end[0]
     _, _, segs = position_methods["gramian"]
-    _, _, fixed = position_methods[GRAM_FIX]
-    for s, x in zip(segs[1:3], fixed[1:3]):
-        assert 0.02 < s.end < 0.05 and s.overshoot > 0.01, (s.k, s.end, s.overshoot)
-        assert x.end < 0.002 and x.overshoot < 0.005, (x.k, x.end, x.overshoot)
+    for s in segs[1:3]:
+        assert s.end < 0.002 and s.overshoot < 0.005, (s.k, s.end, s.overshoot)
 
 
 @pytest.mark.parametrize("method", GAIN_LAWS)
