@@ -196,9 +196,10 @@ def test_fly_with_a_battery_or_geofence_failsafe_exits_nonzero_saying_which(tmp_
 def test_fly_reports_a_crash_when_the_vehicle_hits_the_ground(tmp_path):
     from gcs_tools.mission_files import write_plan
     write_plan(tmp_path / "out.plan", Mission(short_mission(60.0, 0.0).items, HOME))
-    # a 25 m/s^2 downward push (beyond the motors' reserve) from t = 12 s: the vehicle is driven into the ground
+    # a 100 m/s^2 downward push from t = 12 s, beyond the motors' reserve (4 x 9.7 N at 5 V lifts
+    # 0.54 kg at 62 m/s^2 above gravity; the integral action holds 25 m/s^2): driven into the ground
     r = quadsitl("fly", "out.plan", "--wipe", "--workdir", "run", "--no-report", "--plant-arg=--disturbance",
-                 "--plant-arg=12:0,0,25", *port_args(), cwd=tmp_path, timeout=600)
+                 "--plant-arg=12:0,0,100", *port_args(), cwd=tmp_path, timeout=600)
     assert r.returncode == 1, r.stdout + r.stderr
     assert "crash: hit the ground at" in r.stderr
 
