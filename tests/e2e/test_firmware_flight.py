@@ -51,7 +51,13 @@ def test_take_off_hold_and_land_with_hover_error_below_5_cm(tmp_path, ctrl_type,
     absolute = float(np.sqrt(np.mean(np.sum((pos - commanded[:, None]) ** 2, axis=0))))
     print(f"{name}: hover RMS error {steady * 100:.1f} cm about the hover point, "
           f"{absolute * 100:.1f} cm against the commanded point, over {HOLD_S:.0f} s")
+    height_offset = float(pos[2].mean() - commanded[2])          # NED: positive = too low
+    print(f"{name}: mean height offset {height_offset * 100:.2f} cm over the hold")
     assert steady < 0.05, f"{name}: hover RMS error {steady * 100:.1f} cm"
+    # truth against the commanded height carries the estimate's own (barometer) error, which no
+    # controller sees: a few cm; the controller's own offset is checked on truth in
+    # tests/firmware_py/control/test_closed_loop.py (below 1 cm with the default LQI)
+    assert abs(height_offset) < 0.05, f"{name}: height offset {height_offset * 100:.2f} cm"
     assert absolute < 0.10, f"{name}: {absolute * 100:.1f} cm from the commanded point"
     assert t["on_ground"][-1] == 1.0 and abs(t["d_m"][-1]) < 1e-9     # landed
     assert t["pwm1_us"][-1] == 1000.0                                  # and disarmed

@@ -133,6 +133,8 @@ def test_hover_under_estimate_noise_stays_within_5_cm_rms(name):
     err = np.linalg.norm(tr.pos[w] - HOVER_NED, axis=1)
     assert math.sqrt(np.mean(err ** 2)) < 0.05
     assert np.abs(tr.rates[w]).max() <= RATE_MAX
+    if name == "lqr":              # the default table's integral action: no standing height offset
+        assert abs(np.mean(tr.pos[w, 2]) - HOVER_NED[2]) < 0.01
 
 
 @pytest.fixture(scope="module")
