@@ -172,3 +172,16 @@ def test_per_call_cost_is_small(name):
     n = 2000
     per_call = min(timeit.repeat(lambda: ctrl.update(e, ref), number=n, repeat=3)) / n
     assert per_call < 100e-6       # typically 3 us (lqr) and 9 us (ismc); loose for busy machines
+
+
+def test_the_mega2560_default_designed_at_200_hz_flies_its_slower_loop():
+    """boot designs the default table at the board's loop period (mega2560: 200 Hz)."""
+    entry = design_table("full12", "lqi", ["hover"], DEFAULT_MODEL, dt=1 / 200)[0].entry
+    wind = Wind(disturbance_steps=parse_steps("1:0.5,0,0", "d"))
+    plant = Plant("savs", sensor_noise=False, motor_lag=True, sensor_rate_hz=200,
+                  initial=InitialState(pos_ned_m=HOVER_NED), wind=wind)
+    tr = fly(ScheduledStateFeedback([entry], DEFAULT_MODEL, dt_s=1 / 200), hold(HOVER_NED), 20.0,
+             plant=plant)
+    assert np.abs(tr.pos[:, 0]).max() < 0.15
+    assert np.abs(tr.pos[tr.window(11.0), 0]).max() < 0.01
+    assert np.abs(tr.rates[tr.window(2.0)]).max() <= RATE_MAX
