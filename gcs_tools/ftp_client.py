@@ -26,7 +26,7 @@ import struct
 import time
 from dataclasses import dataclass
 
-from firmware_py.gcs.ftp import ERROR_NAMES, HEADER, MAX_DATA, OP_NAMES, PAYLOAD_LEN, Err, Op, crc32 as local_crc32
+from quadsitl_common.mavftp import ERROR_NAMES, HEADER, MAX_DATA, OP_NAMES, PAYLOAD_LEN, Err, Op, crc32 as local_crc32
 
 __all__ = ["DirEntry", "FtpError", "crc32", "list_dir", "local_crc32", "read_file", "write_file"]
 

@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from firmware_py.gcs.ftp import Err
+from quadsitl_common.mavftp import Err
 from firmware_py.storage.gains import decode_table, encode_table
 from gcs_tools import ftp_client as fc
 from tests.e2e.sitl_run import Sitl

@@ -6,7 +6,7 @@ from collections import deque
 
 import pytest
 
-from firmware_py.gcs.ftp import HEADER, Err, Op
+from quadsitl_common.mavftp import HEADER, Err, Op
 from firmware_py.gcs.services import GcsServices
 from gcs_tools import ftp_client as fc
 from gcs_tools.link import Link

@@ -8,8 +8,8 @@ import zlib
 
 import pytest
 
-from firmware_py.gcs.ftp import (HEADER, MAX_DATA, PAYLOAD_LEN, SEVERITY_INFO, SEVERITY_WARNING, Err, FtpServer, Op,
-                                 canonical_path, crc32)
+from firmware_py.gcs.ftp import SEVERITY_INFO, SEVERITY_WARNING, FtpServer, canonical_path
+from quadsitl_common.mavftp import HEADER, MAX_DATA, PAYLOAD_LEN, Err, Op, crc32
 from firmware_py.gcs.services import GcsServices
 from quadsitl_common.mavlink_udp import mavlink as M
 from tests.firmware_py.gcs.test_services_fakes import Bench, of_type, param_store
