@@ -120,8 +120,8 @@ def main(argv=None) -> int:
     # --- mission protocol (gcs/missions.py): the navigator flies the MissionService's mission ---
     missions = boot.build_missions(eeprom, dataman, system_id=sysid, notify=notify, say=say)
     commander = Commander(params, notify, missions=missions,
-                          attitude_capable=lambda: params.get("CTRL_TYPE") == 0 and
-                          any(e.model == "attitude6" for e in gains.entries))
+                          attitude_capable=lambda: vehicle_ref[0].controller.holds_attitude,
+                          controller_problem=lambda: boot.controller_problem(params, gains))
     timer = MonotonicTimer()
     extra = []
     if args.debug_slow_task_us > 0:

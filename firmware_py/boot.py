@@ -13,7 +13,7 @@ from .control.design.entry import MODELS, GainEntry
 from .control.pwm import PwmMapper
 from .model import VehicleModel
 from .storage.eeprom import AreaTooSmall, Eeprom
-from .storage.gains import GainTableError, load_table, store_table
+from .storage.gains import GainTableError, decode_table, encode_table, load_table, store_table
 from .storage.mission_store import DatamanStore, EepromMissionStore
 from .storage.param_table import CTRL_ISMC, TABLE
 from .storage.params import ParamStore, parse_setting
@@ -94,25 +94,35 @@ def bryson_maxima(params: ParamStore):
 
 def default_gain_table(params: ParamStore, model: VehicleModel, loop_hz: int) -> list[GainEntry]:
     """The table of a wiped EEPROM: one hover LQI entry (full12i), ``control.dlqr`` on the model
-    discretised at this loop's period, Bryson weights from the LQR_MAX_* physical maxima."""
+    discretised at this loop's period, Bryson weights from the LQR_MAX_* physical maxima.
+    Returned as the EEPROM holds it (float32), so the first boot flies what later boots read.
+
+    Raises ValueError when the model cannot be designed for (e.g. motors that cannot hover)."""
     from .control.design.table import design_table
-    return [t.entry for t in design_table("full12", "lqi", ["hover"], model, dt=1.0 / loop_hz,
-                                          maxima=bryson_maxima(params))]
+    entries = [t.entry for t in design_table("full12", "lqi", ["hover"], model, dt=1.0 / loop_hz,
+                                             maxima=bryson_maxima(params))]
+    return decode_table(encode_table(entries))
 
 
 def validate_gain_table(entries: list[GainEntry], model: VehicleModel, loop_hz: int) -> str | None:
     """Why the firmware would not fly this table, or None.
 
-    Every entry must be closed-loop stable on the firmware's own model at its x_eq as the loop
-    samples it (ZOH at 1/loop_hz, |z| < 1), and the table must hold a position entry (full12
-    or full12i) for the modes that hold position.
+    The table must hold a position entry (full12 or full12i) for the modes that hold
+    position; every entry must be one the law can fly as stored (scheduled on states a
+    reference names, position entries level at psi = 0: ``scheduled.entry_problem``) and be
+    closed-loop stable on the firmware's own model at its x_eq as the loop samples it (ZOH at
+    1/loop_hz, |z| < 1).
     """
     from .control.design.table import stability_margin
-    if not any(e.model in ("full12", "full12i") for e in entries):
+    from .control.scheduled import POSITION_MODELS, entry_problem
+    if not any(e.model in POSITION_MODELS for e in entries):
         return "no full12/full12i entry: the vehicle could not hold position"
     for i, e in enumerate(entries):
         if e.model not in MODELS:
             return f"entry {i}: unknown model {e.model!r}"
+        why = entry_problem(i, e)
+        if why:
+            return why
         try:
             z = stability_margin(e, model, 1.0 / loop_hz)
         except ValueError as exc:
@@ -135,23 +145,47 @@ class GainTable:
 
 def load_gains(eeprom: Eeprom, params: ParamStore, model: VehicleModel, say,
                loop_hz: int = 400) -> GainTable:
+    """The stored table if this vehicle can fly it, else the default design.
+
+    The default is stored only into an empty or unreadable gains area: a stored table that is
+    refused (say after a change of VEH_* or SCHED_LOOP_RATE) is left in the EEPROM, so putting
+    the parameter back brings it back. A model the default cannot be designed for leaves no
+    table: the state-feedback controller then refuses to arm, saying why.
+    """
     try:
         table = load_table(eeprom)
     except GainTableError as exc:
         say(f"gain table in EEPROM unreadable ({exc}); designing the default")
         table = None
+    refused = False
     if table:
         why = validate_gain_table(table, model, loop_hz)
         if why is None:
             return GainTable(table)
-        say(f"gain table in EEPROM not flown ({why}); designing the default")
-    table = default_gain_table(params, model, loop_hz)
+        say(f"gain table in EEPROM not flown ({why}); flying the default, the stored table kept")
+        refused = True
+    try:
+        table = default_gain_table(params, model, loop_hz)
+    except ValueError as exc:
+        say(f"gain table: the default cannot be designed for this vehicle's parameters ({exc}); "
+            f"the state-feedback controller will not arm")
+        return GainTable([])
+    if refused:
+        return GainTable(table)
     try:
         store_table(eeprom, table)
         say("gain table: designed the default hover LQI (dlqr at the loop period) and stored it")
     except (AreaTooSmall, GainTableError) as exc:
         say(f"gain table not stored: {exc}")
     return GainTable(table)
+
+
+def controller_problem(params: ParamStore, gains: GainTable) -> str | None:
+    """Why the controller CTRL_TYPE asks for cannot fly (a prearm check), or None."""
+    from .control.scheduled import POSITION_MODELS
+    if params.get("CTRL_TYPE") != CTRL_ISMC and not any(e.model in POSITION_MODELS for e in gains.entries):
+        return "Preflight Fail: no gain table for the state-feedback controller (CTRL_TYPE 0)"
+    return None
 
 
 def build_controller(params: ParamStore, model: VehicleModel, gains: GainTable, loop_hz: int = 400):
@@ -164,8 +198,8 @@ def build_controller(params: ParamStore, model: VehicleModel, gains: GainTable, 
                     phi_alt=g("ISMC_PHI_POS"), k_att=g("ISMC_K_ATT"), phi_att=g("ISMC_PHI"),
                     k_yaw=g("ISMC_K_YAW"), phi_yaw=g("ISMC_PHI"),
                     switching=("sgn", "sat", "tanh")[g("ISMC_SWITCH")])
-    from .control.scheduled import ScheduledStateFeedback
-    if not any(e.model in ("full12", "full12i") for e in gains.entries):
+    from .control.scheduled import POSITION_MODELS, ScheduledStateFeedback
+    if not any(e.model in POSITION_MODELS for e in gains.entries):
         raise ValueError("the gain table has no full12 entry for the state-feedback controller")
     return ScheduledStateFeedback(gains.entries, model, dt_s=1.0 / loop_hz,
                                   blend_s=params.get("GT_BLEND_T"),

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from quadsitl_common.geodesy import ned_to_geodetic
 
+from .control.common import IdleLaw
 from .hal import Hal
 from .messages import SensorFrame, StateEstimate
 from .scheduler import Scheduler, Task
@@ -39,7 +40,11 @@ class Vehicle:
         self.estimator = estimator
         # the controller is rebuilt from the parameters at every arming (CTRL_TYPE, ISMC gains)
         self.controller_factory = controller_factory
-        self.controller = controller_factory()
+        try:
+            self.controller = controller_factory()
+        except ValueError as exc:          # no law can be built: the prearm check says why
+            self.controller = IdleLaw()
+            log(f"firmware_py: no controller ({exc})")
         self.pwm_mapper = pwm_mapper
         self.commander = commander
         self.log = log
@@ -149,6 +154,8 @@ class Vehicle:
         angles, or the state feedback's x_ref (level, the reference yaw); None when idle."""
         if self.reference is None or not self.commander.armed:
             return None
+        if self.reference.attitude_rad is not None:       # ALTCTL: the attitude it holds
+            return tuple(self.reference.attitude_rad)
         desired = getattr(self.controller, "desired_euler", None)
         return tuple(desired) if desired is not None else (0.0, 0.0, self.reference.yaw_rad)
 

@@ -53,3 +53,22 @@ def all_finite(values) -> bool:
         if not isfinite(v):
             return False
     return True
+
+
+class IdleLaw:
+    """The law of a vehicle that has none (its design failed, see boot.load_gains): zero volts
+    on every motor. The commander's prearm check refuses to arm it, saying why."""
+
+    holds_attitude = False
+
+    def __init__(self) -> None:
+        self.armed = False
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def pack_voltages(self, volts) -> None:
+        """Packs do not matter to a law that never flies."""
+
+    def update(self, est, ref) -> ControlOutput:
+        return ControlOutput((0.0, 0.0, 0.0, 0.0), False, False)

@@ -162,6 +162,8 @@ class Ismc:
             self.reset()
         self._armed = bool(value)
 
+    holds_attitude = False            # no programmed-attitude mode (ALTCTL): position only
+
     def pack_voltages(self, volts) -> None:
         """Per-pack voltages (10 Hz); the ISMC does not weight motors by their packs."""
 

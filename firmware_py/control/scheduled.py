@@ -16,7 +16,7 @@ and the law of eq. 6.11 / 6.30 flies the entry of the current reference. Here:
   stepped) and the step actually output.
 * **Position entries** (``full12``, ``full12i``): position and velocity errors in the heading
   frame, clamped horizontal/vertical/yaw errors, reference acceleration as tilt and collective
-  feed-forward (as ``state_feedback.py``). ``full12i`` adds the integrals of the N, E, D and
+  feed-forward. ``full12i`` adds the integrals of the N, E, D and
   yaw errors (integrated in NED so a yaw turn does not rotate a held disturbance, rotated
   into the heading frame when applied); the integration stops while a motor saturates or an
   error sits at its clamp, and each integral is bounded (anti-windup).
@@ -57,6 +57,28 @@ DEFAULT_MAX_YAW_ERR_RAD = math.radians(20.0)
 INTEGRAL_LIMITS = (2.0, 2.0, 1.0, 1.0)     # |iN|, |iE| [m s], |iD| [m s], |ipsi| [rad s]
 ALT_HOLD_OMEGA = 3.0                       # attitude hold: vertical poles [rad/s]
 POSITION_MODELS = ("full12", "full12i")
+# the states a reference names, so the ones an entry can be scheduled on
+SCHED_STATES = {"attitude6": (0, 1, 2), "full12": (0, 1, 2, 5), "full12i": (0, 1, 2, 5)}
+
+
+def entry_problem(i: int, e: GainEntry) -> str | None:
+    """Why this law cannot fly entry i as stored, or None (shapes, finiteness, sched, frame)."""
+    n = len(e.states)
+    K = np.asarray(e.K, dtype=float)
+    if K.shape != (4, n) or np.shape(e.u_eq) != (4,) or np.shape(e.x_eq) != (n,):
+        return (f"entry {i}: K {K.shape}, u_eq {np.shape(e.u_eq)}, x_eq {np.shape(e.x_eq)} do not "
+                f"fit model {e.model}")
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(e.u_eq)) and np.all(np.isfinite(e.x_eq))):
+        return f"entry {i} is not finite"
+    bad = [s for s in e.sched if s not in SCHED_STATES[e.model]]
+    if bad:
+        names = ", ".join(e.states[s] for s in SCHED_STATES[e.model])
+        return (f"entry {i}: scheduled on {', '.join(e.states[s] for s in bad)}; a {e.model} "
+                f"entry is scheduled on {names} (what a reference names)")
+    if e.model in POSITION_MODELS and np.any(np.asarray(e.x_eq, dtype=float)[3:] != 0.0):
+        return (f"entry {i}: a position entry is flown in the heading frame, so it must be "
+                f"designed level, at rest and at psi = 0 (X, Y, Z only schedule it)")
+    return None
 
 
 class Switch(NamedTuple):
@@ -100,14 +122,10 @@ class ScheduledStateFeedback:
         self.entries = list(entries)
         self._rows = []
         for i, e in enumerate(self.entries):
-            K = np.asarray(e.K, dtype=float)
-            n = len(e.states)
-            if K.shape != (4, n) or np.shape(e.u_eq) != (4,) or np.shape(e.x_eq) != (n,):
-                raise ValueError(f"entry {i}: K {K.shape}, u_eq {np.shape(e.u_eq)}, x_eq "
-                                 f"{np.shape(e.x_eq)} do not fit model {e.model}")
-            if not (np.all(np.isfinite(K)) and np.all(np.isfinite(e.u_eq)) and np.all(np.isfinite(e.x_eq))):
-                raise ValueError(f"entry {i} is not finite")
-            self._rows.append(tuple(tuple(float(k) for k in row) for row in K))
+            why = entry_problem(i, e)
+            if why:
+                raise ValueError(why)
+            self._rows.append(tuple(tuple(float(k) for k in row) for row in np.asarray(e.K, dtype=float)))
         self._u_eq = [tuple(float(v) for v in e.u_eq) for e in self.entries]
         self._x_eq = [tuple(float(v) for v in e.x_eq) for e in self.entries]
         self.model = model
@@ -144,6 +162,11 @@ class ScheduledStateFeedback:
         self._switch_bump = 0.0
         self.last_error: tuple[float, ...] = ()
 
+    @property
+    def holds_attitude(self) -> bool:
+        """Whether the table has attitude6 entries (ALTCTL, a programmed attitude)."""
+        return any(e.model == "attitude6" for e in self.entries)
+
     def pack_voltages(self, volts) -> None:
         """Per-motor pack voltages [V] (10 Hz): Bar-Shalom's m_i (eq. 6.44) when enabled."""
         if not self.battery_weighting or len(volts) != 4:
@@ -154,15 +177,20 @@ class ScheduledStateFeedback:
 
     # ------------------------------------------------------------------ law
     def choose(self, ref: Reference) -> int:
-        """Index of the entry for this reference (nearest x_eq in the sched states)."""
+        """Index of the entry for this reference: among the entries of the reference's mode, the
+        one whose x_eq is nearest in its sched states; an entry without sched states applies
+        everywhere and is the fallback, flown only when its mode has no scheduled entry."""
         attitude = ref.attitude_rad is not None
         if attitude:
             target = (*ref.attitude_rad, 0.0, 0.0, 0.0)
         else:
             target = (*ref.pos_ned_m, 0.0, 0.0, ref.yaw_rad)
-        best, best_d = None, math.inf
+        best, best_d, fallback = None, math.inf, None
         for i, e in enumerate(self.entries):
             if (e.model == "attitude6") != attitude:
+                continue
+            if not e.sched:
+                fallback = i if fallback is None else fallback
                 continue
             xe = self._x_eq[i]
             d = 0.0
@@ -171,6 +199,8 @@ class ScheduledStateFeedback:
                 d += (wrap_pi(dv) if (attitude and s <= 2) or (not attitude and s == 5) else dv) ** 2
             if d < best_d:
                 best, best_d = i, d
+        if best is None:
+            best = fallback
         if best is None:
             raise ValueError("no attitude6 entry in the gain table for attitude hold" if attitude
                              else "no full12 entry in the gain table for position control")
@@ -186,6 +216,9 @@ class ScheduledStateFeedback:
             self.fault_count += 1
             return ControlOutput(self._hover(), False, True)
         previous = None
+        if i != self.active and self._law(i, est, ref, commit=False) is None:
+            self.fault_count += 1               # non-finite input: no switch, no plan on it
+            return ControlOutput(self._hover(), False, True)
         if i != self.active:
             previous, bump, diff = self.active, 0.0, None
             if self.entries[i].method == "gramian":

@@ -122,14 +122,18 @@ class Commander:
     attitude_capable : callable() -> bool
         Whether the controller in force can hold a programmed attitude (a gain table with
         attitude6 entries); attitude hold is refused otherwise.
+    controller_problem : callable() -> str or None
+        Why the controller cannot fly (no gain table), a prearm failure; None when it can.
     """
 
     MAX_HOLD_TILT_RAD = math.radians(30.0)
 
     def __init__(self, params, notify: Callable[[int, str], None], missions=None,
-                 attitude_capable: Callable[[], bool] = lambda: False):
+                 attitude_capable: Callable[[], bool] = lambda: False,
+                 controller_problem: Callable[[], str | None] = lambda: None):
         self.params = params
         self.attitude_capable = attitude_capable
+        self.controller_problem = controller_problem
         self.attitude_sp: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.notify = notify          # (MAV_SEVERITY, text) -> STATUSTEXT
         self.missions = missions
@@ -224,7 +228,7 @@ class Commander:
             return "Preflight Fail: no GPS fix, home not set"
         if 0.0 <= self._battery < self.params.get("BAT_LOW_THR"):
             return f"Preflight Fail: battery low ({self._battery * 100:.0f} %)"
-        return None
+        return self.controller_problem()
 
     def arm(self, force: bool = False) -> CommandResult:
         if self.armed:
@@ -536,6 +540,12 @@ class Commander:
             self.nav = NavState.POSCTL if self.ground_mode is NavState.POSCTL else NavState.LOITER
             self.notify(6, "Takeoff complete, holding")
         if self.nav is NavState.ALTCTL:
+            # the horizontal position is not held: the reference follows the vehicle (and the
+            # yaw reference its heading), so any exit (hold, land, a failsafe) brakes from here
+            self.tracker.follow_horizontal(est.pos_ned_m, est.vel_ned_m_s)
+            self.target_ned = (est.pos_ned_m[0], est.pos_ned_m[1], self.target_ned[2])
+            self.yaw.reset(est.euler_rad[2])
+            self.yaw_sp = est.euler_rad[2]
             return Reference(self.tracker.pos, self.tracker.vel, self.tracker.acc, self.attitude_sp[2],
                              0.0, attitude_rad=self.attitude_sp)
         return Reference(self.tracker.pos, self.tracker.vel, self.tracker.acc, self.yaw.yaw, self.yaw.rate)

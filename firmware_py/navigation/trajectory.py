@@ -74,6 +74,14 @@ class PathTracker:
         self._vel = [0.0, 0.0, 0.0]
         self._acc = [0.0, 0.0, 0.0]
 
+    def follow_horizontal(self, pos_ne_m, vel_ne_m_s) -> None:
+        """Put the horizontal reference where the vehicle is and moves (a mode that does not hold
+        position, ALTCTL): leaving it then brakes from there instead of flying back."""
+        for i in range(2):
+            self.pre_pos[i] = self._pos[i] = float(pos_ne_m[i])
+            self.pre_vel[i] = self._vel[i] = float(vel_ne_m_s[i])
+            self._acc[i] = 0.0
+
     def step(self, target_ned_m, lim: PathLimits, dt_s: float) -> None:
         if dt_s <= 0.0:
             return

@@ -93,3 +93,36 @@ def test_a_loop_rate_that_a_task_rate_does_not_divide_is_refused_at_start_up():
                 controller_factory=lambda: boot.build_controller(params, model, gains),
                 pwm_mapper=boot.build_pwm(params), commander=Commander(params, lambda *a: None),
                 loop_rate_hz=333, timer=MonotonicTimer())
+
+
+def test_a_vehicle_that_cannot_hover_boots_without_a_table_and_refuses_to_arm_saying_why():
+    _, eeprom, params, said = booted()
+    assert params.set("MOT_C1", 0.0398)[0]              # a dropped digit, inside the range
+    model = boot.vehicle_model(params)
+    gains = boot.load_gains(eeprom, params, model, said.append)
+    assert gains.entries == [] and any("cannot be designed" in s for s in said)
+    assert "no gain table" in boot.controller_problem(params, gains)
+    assert params.set("CTRL_TYPE", 1)[0]
+    assert boot.controller_problem(params, gains) is None          # the ISMC needs no table
+
+
+def test_a_refused_stored_table_is_kept_in_the_eeprom_and_the_default_flown():
+    from firmware_py.storage.gains import load_table
+    _, eeprom, params, said = booted()
+    model = boot.vehicle_model(params)
+    first = boot.load_gains(eeprom, params, model, said.append).entries
+    stored = load_table(eeprom)
+    assert params.set("VEH_MASS", 1.2)[0]                # the stored u_eq no longer holds it
+    said.clear()
+    again = boot.load_gains(eeprom, params, boot.vehicle_model(params), said.append).entries
+    assert any("stored table kept" in s for s in said)
+    assert not np.array_equal(np.asarray(again[0].u_eq), np.asarray(first[0].u_eq))
+    assert np.array_equal(np.asarray(load_table(eeprom)[0].K), np.asarray(stored[0].K))
+
+
+def test_the_first_boot_flies_the_table_as_later_boots_read_it():
+    _, eeprom, params, said = booted()
+    model = boot.vehicle_model(params)
+    first = boot.load_gains(eeprom, params, model, said.append).entries
+    again = boot.load_gains(eeprom, params, model, said.append).entries
+    assert np.array_equal(np.asarray(first[0].K), np.asarray(again[0].K))

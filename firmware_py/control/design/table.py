@@ -73,11 +73,12 @@ class TableEntry(NamedTuple):
 
 
 def _sched(model: str, refs: Sequence[str]) -> tuple[int, ...]:
-    """The states that tell the entries apart: attitude6 its angles, full12 its position;
-    a single hover entry applies everywhere (position and yaw come from the reference)."""
+    """The states that tell the entries apart: attitude6 its roll and pitch (A depends on them,
+    not on yaw, eq. 6.24-6.27), full12 its position; a single hover entry applies everywhere
+    (position and yaw come from the reference at run time)."""
     if list(refs) == ["hover"]:
         return ()
-    return (0, 1, 2)
+    return (0, 1) if model == "attitude6" else (0, 1, 2)
 
 
 def design_table(model: str, method: str, refs: Sequence[str], vehicle: VehicleModel, *,

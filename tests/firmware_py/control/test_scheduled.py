@@ -198,3 +198,38 @@ def test_leaving_attitude_hold_for_position_hold_is_continuous():
     assert max(abs(a - b) for a, b in zip(after.volts_v, held)) < 1e-6
     back = c.update(e, Reference((0.0, 0.0, -2.0), attitude_rad=(0.0, -0.1, 0.0)))
     assert not back.nonfinite and c.entries[c.active].model == "attitude6"
+
+
+def test_an_entry_scheduled_on_a_state_no_reference_names_is_refused():
+    import dataclasses
+    from firmware_py.control.scheduled import entry_problem
+    bad = dataclasses.replace(GAINS, sched=(6,))                  # U: a reference has no U
+    assert "scheduled on U" in entry_problem(0, bad)
+    with pytest.raises(ValueError, match="scheduled on U"):
+        ScheduledStateFeedback([bad], DEFAULT_MODEL, dt_s=DT)
+
+
+def test_a_position_entry_away_from_psi_0_is_refused_it_is_flown_in_the_heading_frame():
+    import dataclasses
+    from firmware_py.control.scheduled import entry_problem
+    x = np.array(GAINS.x_eq, dtype=float)
+    x[5] = math.pi / 2
+    assert "psi = 0" in entry_problem(0, dataclasses.replace(GAINS, x_eq=x))
+
+
+def test_an_entry_without_sched_states_is_the_fallback_of_its_mode():
+    hover = design_table("full12", "lqi", ["hover"], DEFAULT_MODEL)[0].entry
+    c = ScheduledStateFeedback([hover] + [t.entry for t in SEED_FULL], DEFAULT_MODEL, dt_s=DT)
+    assert c.choose(Reference((1.0, 0.1, -1.0))) == 2           # x_eq,2 of the scheduled ones
+    only = ScheduledStateFeedback([hover] + [t.entry for t in SEED_ATT], DEFAULT_MODEL, dt_s=DT)
+    assert only.choose(Reference((5.0, 5.0, -9.0))) == 0         # no scheduled position entry
+
+
+def test_a_non_finite_estimate_at_a_gramian_switch_gives_hover_volts_and_no_plan():
+    gram = [t.entry for t in design_table("full12", "gramian", ["1", "2"], DEFAULT_MODEL)]
+    c = ScheduledStateFeedback(gram, DEFAULT_MODEL, dt_s=DT, armed=True)
+    c.update(est(pos=(0.0, 0.0, -1.0)), Reference((0.0, 0.0, -1.0)))
+    out = c.update(est(pos=(math.nan, 0.0, -1.0)), Reference((1.0, 0.0, -1.0)))
+    assert out.nonfinite and out.volts_v == pytest.approx(HOVER) and c.active == 0
+    assert not c.update(est(pos=(0.0, 0.0, -1.0)), Reference((1.0, 0.0, -1.0))).nonfinite
+    assert c.active == 1

@@ -559,3 +559,18 @@ def test_attitude_hold_needs_attitude_entries_in_the_gain_table():
     assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
     r = cmd.attitude_hold(0.1, 0.0, 0.0)
     assert r.outcome is Outcome.DENIED and "no attitude6" in r.reason
+
+
+def test_leaving_attitude_hold_brakes_where_the_vehicle_is_not_where_it_started():
+    cmd, sim = make()
+    cmd.attitude_capable = lambda: True
+    cmd.arm()
+    cmd.takeoff(4.0)
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    start = sim.pos
+    cmd.attitude_hold(0.0, -0.1, 0.0)
+    sim.pos = (start[0] + 50.0, start[1], start[2])        # it drifted 50 m while tilted
+    sim.run(0.1)
+    assert cmd.hold().outcome is Outcome.ACCEPTED
+    n, e, _ = cmd.target_ned
+    assert math.hypot(n - sim.pos[0], e - sim.pos[1]) < 2.0

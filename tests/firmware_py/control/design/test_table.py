@@ -31,7 +31,7 @@ def test_design_table_gives_one_entry_per_reference_with_the_models_shapes(desig
         np.testing.assert_array_equal(e.K, te.design.K)
         np.testing.assert_array_equal(e.x_eq, te.lin.x_eq)
         np.testing.assert_allclose(e.u_eq, SEED.hover_volts(), atol=1e-9)
-        assert e.sched == (0, 1, 2)             # angles (attitude6) / position (full12, 12i)
+        assert e.sched == ((0, 1) if model == "attitude6" else (0, 1, 2))   # roll, pitch / position
 
 
 @pytest.mark.parametrize("model, method", PAIRS)
