@@ -287,7 +287,7 @@ class FtpServer:
                 parent = posixpath.dirname(path)
                 raise _fail(errno.EISDIR if path in self.dirs else
                             errno.EROFS if parent in self.dirs else errno.ENOENT)
-            if not getattr(f, "writable", False):
+            if not f.writable:
                 raise _fail(errno.EROFS)
             create = req.opcode == Op.CREATE_FILE      # PX4: O_CREAT | O_TRUNC
             data = bytearray() if create else bytearray(f.read())
@@ -404,7 +404,7 @@ class FtpServer:
         one the file is replaced now by its truncated content (one commit, as truncate(2))."""
         name = _c_string(req.data)
         f = self._file(name)
-        if not getattr(f, "writable", False):
+        if not f.writable:
             raise _fail(errno.EROFS)
         s, length = self.session, req.offset
         if s is not None and s.writing and s.path == canonical_path(name):
