@@ -132,7 +132,7 @@ TABLE: tuple[Param, ...] = (
     _r("LQR_MAX_IPOS", 78, 0.25, 0.001, 100.0, "m s", "Bryson maximum: integral of the horizontal error"),
     _r("LQR_MAX_IALT", 79, 0.10, 0.001, 100.0, "m s", "Bryson maximum: integral of the altitude error"),
     _r("LQR_MAX_IYAW", 80, 17.0, 0.1, 10000.0, "deg s", "Bryson maximum: integral of the yaw error"),
-    _r("LQR_MAX_VOLT", 81, 0.8, 0.01, 5.0, "V", "Bryson maximum: ESC voltage change per motor"),
+    _r("LQR_MAX_VOLT", 81, 0.3, 0.01, 5.0, "V", "Bryson maximum: ESC voltage change per motor"),
     # Gain-table scheduling (control/scheduled.py).
     _r("GT_BLEND_T", 82, 0.3, 0.0, 10.0, "s", "Gain switch: time constant of the bumpless offset (0: none)"),
     _r("GT_GRAM_T", 83, 5.0, 0.1, 60.0, "s", "Gramian entries: time to reach a new reference (seed: 5 s)"),

@@ -51,7 +51,7 @@ class Maxima(NamedTuple):
     int_pos_m_s: float = 0.25
     int_alt_m_s: float = 0.10
     int_yaw_rad_s: float = 17.0 * DEG
-    volt_v: float = 0.8
+    volt_v: float = 0.3
 
     def state(self, model: str) -> np.ndarray:
         if model == "attitude6":

@@ -337,29 +337,31 @@ def test_full12_elkrief_below_the_bound_flies_with_poles_at_minus_2_lambda(posit
 
 def test_full12_lqr_and_dlqr_move_1_m_in_under_2_s_tilting_20_deg_without_a_dip(
         position_methods):
-    """Bryson on the physical maxima (0.30 m, 0.15 m altitude, 12 deg, 0.8 V): the 1 m step
-    asks 1.9 (lqr) / 1.6 (dlqr) V at once, commands 0.97-4.74 V, tilt 19 deg, and the tight
-    altitude weight holds the height (it rises 1.4 cm rather than dips)."""
+    """Bryson on the physical maxima (0.30 m, 0.15 m altitude, 12 deg, 0.3 V): the 1 m step
+    asks 1.4 V at once, commands 2.1-3.6 V, tilt 18 deg, and the tight altitude weight holds
+    the height within 7 mm; the 2 m climb (a ramp under the 0.5 m altitude clamp) is at 98 %
+    in 2.1 s."""
     for m in ("lqr", "dlqr"):
         _, f, segs = position_methods[m]
         for s in segs[1:]:
-            assert s.t98_s < 2.0 and s.overshoot < 0.02, (m, s.k, s.t98_s)
+            assert s.t98_s < 2.5 and s.overshoot < 0.02, (m, s.k, s.t98_s)
         for s in segs[1:3]:
-            assert 15.0 < s.tilt_max_deg < 25.0 and s.dip_m < 0.005 and s.alt_dev_m < 0.03
-            assert 4.2 < s.peak_v < 4.9 and 0.8 < s.min_v < 1.5
+            assert s.t98_s < 2.0
+            assert 15.0 < s.tilt_max_deg < 25.0 and s.dip_m < 0.01 and s.alt_dev_m < 0.03
+            assert 3.2 < s.peak_v < 4.0 and 1.8 < s.min_v < 2.5
         assert not f.saturated.any()
 
 
 def test_full12_lqi_overshoots_a_third_on_each_1_m_step_from_its_integrators(position_methods):
     """The integral of the position error gathered during the move carries the vehicle past
-    the target: 33 % in the plant, 35 % in the linear model (so it is the design, not the
-    plant); the step itself saturates a motor for a few ticks. The fastest t90 (0.78 s)."""
+    the target: 33-34 % in the plant, 36 % in the linear model (so it is the design, not the
+    plant), without saturating a motor (commands 1.6-4.1 V). The fastest t90 (0.78 s)."""
     _, f, segs = position_methods["lqi"]
     assert 0.3 < sr.lqi_linear_overshoot() < 0.4
     for s in segs[1:3]:
         assert 0.25 < s.overshoot < 0.45 and s.t90_s < 1.0, (s.k, s.overshoot, s.t90_s)
-        sel = (f.t >= s.index * sr.SEGMENT_S) & (f.t < (s.index + 1) * sr.SEGMENT_S)
-        assert 0.0 < f.saturated[sel].mean() < 0.02        # 0.3 % of the ticks
+        assert 1.2 < s.min_v and s.peak_v < 4.5
+    assert not f.saturated.any()
     assert max(s.final for s in segs) < 0.02
 
 
