@@ -49,6 +49,7 @@ from ..messages import Reference, StateEstimate
 from ..model import V_MAX, V_MIN, VehicleModel
 from .common import ControlOutput, all_finite, wrap_pi
 from .design.entry import GainEntry
+from .gramian_plan import GramianPlanner, Plan
 
 DEFAULT_BLEND_S = 0.3
 DEFAULT_MAX_POS_ERR_M = 1.0
@@ -87,14 +88,6 @@ class Switch(NamedTuple):
     to_index: int
     bump_v: float        # max over motors |u_old - u_new| at the switch (what blending hides)
     step_v: float        # max over motors |u(t) - u(t - dt)| actually output at the switch
-
-
-class _Plan:
-    """The Gramian steering plan of one switch (deviation coordinates of the new entry)."""
-    __slots__ = ("w", "x", "ticks_left")
-
-    def __init__(self, w: np.ndarray, x: np.ndarray, ticks: int):
-        self.w, self.x, self.ticks_left = w, x, ticks
 
 
 class ScheduledStateFeedback:
@@ -141,8 +134,8 @@ class ScheduledStateFeedback:
         b = 4.0 * float(np.mean(model.c_kgf_per_v)) * model.g / model.mass_kg   # W' per common volt
         w = ALT_HOLD_OMEGA
         self._alt_gains = (3.0 * w * w / b, 3.0 * w / b, w ** 3 / b)          # kp, kd, ki
-        self._gram = {i: self._gramian_matrices(e) for i, e in enumerate(self.entries)
-                      if e.method == "gramian"}
+        self._gram = {i: GramianPlanner(e, model, dt_s=self.dt_s, horizon_s=self.gramian_s)
+                      for i, e in enumerate(self.entries) if e.method == "gramian"}
         self.armed = armed
         self.fault_count = 0
         self.switch_log: list[Switch] = []
@@ -155,7 +148,7 @@ class ScheduledStateFeedback:
         self._offset = [0.0, 0.0, 0.0, 0.0]
         self._integral = [0.0, 0.0, 0.0, 0.0]       # N, E, D [m s], yaw [rad s]
         self._alt_integral = 0.0
-        self._plan: _Plan | None = None
+        self._plan: Plan | None = None
         self._m = [1.0, 1.0, 1.0, 1.0]
         self._last = None
         self._saturated = False
@@ -296,7 +289,7 @@ class ScheduledStateFeedback:
         if plan is not None:
             n = len(dx)
             dx = [dx[k] - plan.x[k] for k in range(n)]
-            ff = (-self._B_T_w(i, plan.w))
+            ff = self._gram[i].feedforward(plan)
         out = []
         m = self._m if e.method == "bar-shalom" else (1.0, 1.0, 1.0, 1.0)
         for k in range(4):
@@ -309,7 +302,9 @@ class ScheduledStateFeedback:
                 u += ff[k]
             out.append(u)
         if plan is not None and commit:
-            self._advance_plan(i, plan)
+            self._gram[i].advance(plan)
+            if plan.done:
+                self._plan = None
         if not all_finite(out):
             return None
         if commit:
@@ -384,40 +379,10 @@ class ScheduledStateFeedback:
         return dx, u0
 
     # ------------------------------------------------------------------ Gramian
-    def _gramian_matrices(self, e: GainEntry):
-        """A, B at the entry, Pc(T)^-1, e^AT, e^-A'dt, Phi, Gamma (scipy, at build time)."""
-        from scipy.linalg import expm
-        from .design.models import linearize
-        from .design.methods import controllability_gramian, discretize
-        lin = linearize(e.model, self.model, e.x_eq, e.u_eq)
-        Pc, eAT = controllability_gramian(lin, self.gramian_s)
-        Phi, Gam = discretize(lin, self.dt_s)
-        return {"Pc_inv": np.linalg.inv(Pc), "eAT": eAT, "eATt": eAT.T,
-                "G": expm(-lin.A.T * self.dt_s), "Phi": Phi, "Gam": Gam,
-                # the plan's control is held over each tick at its mid-tick value,
-                # -B' e^(-A' dt/2) w_k: held at the start-of-tick value the zero-order hold
-                # drifts by O(dt/T) and a 1 m step ended 3.5 cm past the target (T = 5 s)
-                "B_T": lin.B.T @ expm(-lin.A.T * self.dt_s / 2.0)}
-
-    def _make_plan(self, i: int, est: StateEstimate, ref: Reference) -> _Plan:
-        m = self._gram[i]
+    def _make_plan(self, i: int, est: StateEstimate, ref: Reference) -> Plan:
+        """The transfer from the present error to entry i's reference (gramian_plan.py)."""
         self._plan = None
         e = self.entries[i]
         dx, _ = (self._attitude_error(i, est, ref, False) if e.model == "attitude6"
                  else self._position_error(i, est, ref, False))
-        x0 = np.asarray(dx, dtype=float)
-        c = m["Pc_inv"] @ (m["eAT"] @ x0)                  # eq. 4.43 with x1 = 0 (the new x_eq)
-        w = m["eATt"] @ c                                   # e^A'(t1 - t0) c
-        return _Plan(w, x0, int(round(self.gramian_s / self.dt_s)))
-
-    def _B_T_w(self, i: int, w: np.ndarray) -> np.ndarray:
-        return self._gram[i]["B_T"] @ w
-
-    def _advance_plan(self, i: int, plan: _Plan) -> None:
-        m = self._gram[i]
-        u = -(m["B_T"] @ plan.w)
-        plan.x = m["Phi"] @ plan.x + m["Gam"] @ u
-        plan.w = m["G"] @ plan.w
-        plan.ticks_left -= 1
-        if plan.ticks_left <= 0:
-            self._plan = None
+        return self._gram[i].start(dx)

@@ -378,17 +378,10 @@ def elkrief_below_bound(lam: float, m_diag=None) -> list:
 
 
 def midpoint_gramian(ctrl: ScheduledStateFeedback) -> ScheduledStateFeedback:
-    """LABELLED VARIANT (the fix suggested for scheduled.py, applied from outside): the
-    Gramian plan's control held over each tick at its mid-tick value, u_k = -B' w(t_k + dt/2)
-    = -B' e^(-A' dt/2) w_k, instead of its start-of-tick value -B' w_k. scheduled.py uses the
-    same B' in the output (``_B_T_w``) and in the plan's ZOH propagation (``_advance_plan``),
-    so replacing the stored B' by B' e^(-A' dt/2) changes both. Idempotent."""
-    from scipy.linalg import expm
-    from firmware_py.control.design.models import linearize
-    for i, m in ctrl._gram.items():
-        e = ctrl.entries[i]
-        lin = linearize(e.model, ctrl.model, e.x_eq, e.u_eq)
-        m["B_T"] = lin.B.T @ expm(-lin.A.T * ctrl.dt_s / 2.0)
+    """LABELLED VARIANT, now the controller itself: the Gramian plan's control held over each
+    tick at its mid-tick value, -B' e^(-A' dt/2) w_k (firmware_py/control/gramian_plan.py has
+    done so since this run found the start-of-tick hold's drift). Kept so the tables that list
+    it still print; it returns the controller unchanged."""
     return ctrl
 
 

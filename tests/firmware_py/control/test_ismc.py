@@ -7,15 +7,10 @@ from firmware_py.control.common import sat, sgn, wrap_pi
 from firmware_py.control.ismc import Ismc
 from firmware_py.messages import Reference, StateEstimate
 from firmware_py.model import DEFAULT_MODEL
+from tests.firmware_py.control.estimates import REF, est
 
 HOVER = DEFAULT_MODEL.hover_volts()
 WEIGHT_N = DEFAULT_MODEL.mass_kg * DEFAULT_MODEL.g
-REF = Reference((0.0, 0.0, -2.0))
-
-
-def est(pos=(0.0, 0.0, -2.0), vel=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0),
-        time_us=0):
-    return StateEstimate(time_us, pos, vel, euler, rates, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), None, True)
 
 
 @pytest.fixture

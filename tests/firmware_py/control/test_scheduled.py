@@ -8,8 +8,9 @@ import numpy as np
 
 from firmware_py.control.design.table import design_table
 from firmware_py.control.scheduled import ScheduledStateFeedback
-from firmware_py.messages import Reference, StateEstimate
+from firmware_py.messages import Reference
 from firmware_py.model import DEFAULT_MODEL
+from tests.firmware_py.control.estimates import REF, est
 
 GAINS = design_table("full12", "dlqr", ["hover"], DEFAULT_MODEL)[0].entry
 DT = 0.0025
@@ -18,12 +19,6 @@ DT = 0.0025
 def StateFeedback(entry, model, **kw):          # one hover entry, as the old single-entry law
     return ScheduledStateFeedback([entry], model, dt_s=DT, **kw)
 HOVER = DEFAULT_MODEL.hover_volts()
-REF = Reference((0.0, 0.0, -2.0))
-
-
-def est(pos=(0.0, 0.0, -2.0), vel=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0),
-        time_us=0):
-    return StateEstimate(time_us, pos, vel, euler, rates, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), None, True)
 
 
 @pytest.fixture
