@@ -9,14 +9,8 @@ import sys
 from quadsitl_common.lifetime import exit_with_parent
 
 from . import boot
-from .hal import Hal
-from .hal.sitl import MonotonicTimer, UdpGcsLink, UdpSimLink
-from .hal.storage import FileStorage, StorageFileMismatch, move_aside
-from .storage.mission_store import dataman_bytes
-from .navigation.commander import Commander
-from .command_schedule import CommandSchedule, parse_schedule
-from .scheduler import SchedulerError, Task
-from .vehicle import Vehicle
+from .firmware import BootError, Firmware, FirmwareOptions
+from .hal.sitl import UdpGcsLink, UdpRealtimeSimLink, UdpSimLink
 
 SIM_PORT, GCS_REMOTE, GCS_LOCAL, API_REMOTE, API_LOCAL = 4560, 14550, 18570, 14540, 14580
 
@@ -45,147 +39,56 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def open_dataman(path: str, wipe: bool, say) -> FileStorage:
-    """The pixhawk's dataman store (PX4 keeps missions on the microSD): a file next to the EEPROM."""
-    if wipe and (moved := move_aside(path)):
-        say(f"--wipe: old mission store kept as {moved}")
-    try:
-        return FileStorage(path, dataman_bytes())
-    except StorageFileMismatch as exc:
-        moved = move_aside(path)
-        say(f"mission store {path} is {exc.actual_bytes} bytes, expected {exc.expected_bytes}: "
-            f"kept aside as {moved}; no mission")
-        return FileStorage(path, dataman_bytes())
-
-
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     exit_with_parent()                      # started by a launcher: end with it
     say = lambda text: print(f"firmware_py: {text}", file=sys.stderr, flush=True)   # noqa: E731
     i = args.instance
-    if not 0 <= i <= 200:
-        say("error: --instance must be in 0..200")
-        return 2
-    board = boot.BOARDS[args.board]
-    try:
-        schedule = parse_schedule(args.commands)
-    except ValueError as exc:
-        say(f"error: {exc}")
-        return 2
-    path = args.eeprom or f"eeprom-{board.name}-{i}.bin"
-    if args.wipe:
-        moved = move_aside(path)
-        if moved:
-            say(f"--wipe: old EEPROM kept as {moved}")
-    try:
-        storage = FileStorage(path, board.storage_bytes, fault_after_bytes=args.fault_after_bytes)
-    except StorageFileMismatch as exc:
-        moved = move_aside(path)
-        say(f"EEPROM file {path} is {exc.actual_bytes} bytes, a {board.name} has {exc.expected_bytes}: "
-            f"kept aside as {moved}; starting on defaults")
-        storage = FileStorage(path, board.storage_bytes, fault_after_bytes=args.fault_after_bytes)
-    eeprom = boot.mount_storage(storage, board, storage.set_aside, say)
-    # --- mission store: pixhawk keeps missions in <eeprom>.dataman (mega2560: in the EEPROM) ---
-    dataman = None if boot.missions_in_eeprom(eeprom) else open_dataman(f"{path}.dataman", args.wipe, say)
-    params = boot.load_params(eeprom, say, defaults={"MAV_SYS_ID": i + 1})     # PX4 SITL: instance + 1
-    try:
-        boot.apply_boot_params(params, args.param)
-    except ValueError as exc:
-        say(f"error: {exc}")
-        return 2
-    if args.param:
-        params.save()
-    loop_hz = params.get("SCHED_LOOP_RATE") if not params.is_default("SCHED_LOOP_RATE") \
-        else board.default_loop_hz
-    model = boot.vehicle_model(params)
-    gains = boot.load_gains(eeprom, params, model, say, loop_hz)
-    sysid = params.get("MAV_SYS_ID")
-
+    opts = FirmwareOptions(board=args.board, instance=i, eeprom=args.eeprom, wipe=args.wipe,
+                           realtime=args.realtime, commands=args.commands, params=args.param,
+                           fault_after_bytes=args.fault_after_bytes,
+                           debug_slow_task_us=args.debug_slow_task_us)
     sim_port = args.sim_port if args.sim_port is not None else SIM_PORT + i
+    gcs_port = args.gcs_port if args.gcs_port is not None else GCS_REMOTE + i
+    api_port = args.api_port if args.api_port is not None else API_REMOTE + i
+
+    def make_sim(loop_hz, sysid):
+        plant = ("127.0.0.1", sim_port)
+        if args.realtime:
+            return UdpRealtimeSimLink(plant, loop_rate_hz=loop_hz, system_id=sysid)
+        return UdpSimLink(plant, system_id=sysid)
+
     try:
-        sim = UdpSimLink(("127.0.0.1", sim_port), lockstep=not args.realtime, loop_rate_hz=loop_hz,
-                         system_id=sysid)
-        links = [UdpGcsLink("gcs", ("127.0.0.1", GCS_LOCAL + i),
-                            ("127.0.0.1", args.gcs_port if args.gcs_port is not None else GCS_REMOTE + i)),
-                 UdpGcsLink("api", ("127.0.0.1", API_LOCAL + i),
-                            ("127.0.0.1", args.api_port if args.api_port is not None else API_REMOTE + i))]
+        fw = Firmware(opts, make_sim=make_sim, make_links=lambda sysid: udp_gcs_links(i, gcs_port, api_port),
+                      say=say, log=lambda t: print(t, file=sys.stderr, flush=True))
+    except BootError as exc:
+        say(f"error: {exc}")
+        return 2
     except OSError as exc:
         say(f"error: cannot bind the vehicle's UDP ports ({exc.strerror}); another instance running? "
             f"try --instance")
         return 2
-    hal = Hal(clock=sim.clock, storage=storage, sensors=sim, pwm=sim, links=links)
-    estimator = boot.build_estimator(params, model, loop_hz)
-    vehicle_ref = []
-    notify = lambda sev, text: vehicle_ref[0].notify(sev, text)   # noqa: E731
-    # --- mission protocol (gcs/missions.py): the navigator flies the MissionService's mission ---
-    missions = boot.build_missions(eeprom, dataman, system_id=sysid, notify=notify, say=say)
-    commander = Commander(params, notify, missions=missions,
-                          attitude_capable=lambda: vehicle_ref[0].controller.holds_attitude,
-                          controller_problem=lambda: boot.controller_problem(params, gains))
-    timer = MonotonicTimer()
-    extra = []
-    if args.debug_slow_task_us > 0:
-        # a deliberately slow 10 Hz task with a 1 ms budget, to show overrun accounting
-        def slow_task(us=args.debug_slow_task_us):
-            end = timer() + us
-            while timer() < end:
-                pass
-        extra.append(Task(slow_task, 10, 1000, priority=9, name="debug_slow"))
-    try:
-        vehicle = Vehicle(hal, params=params, estimator=estimator,
-                          controller_factory=lambda: boot.build_controller(params, model, gains, loop_hz),
-                          pwm_mapper=boot.build_pwm(params), commander=commander, loop_rate_hz=loop_hz,
-                          timer=timer, log=lambda t: print(t, file=sys.stderr, flush=True),
-                          extra_tasks=extra)
-    except (SchedulerError, ValueError) as exc:
-        say(f"error: {exc}")
-        return 2
-    vehicle_ref.append(vehicle)
-    from .gcs.services import GcsServices
-    # --- MAVFTP files (gcs/ftp.py): the gain table as /gains.bin, replaced only if boot's checks pass ---
-    from .storage.gain_file import GainTableFile
-    gain_file = GainTableFile(eeprom, validate=lambda entries: boot.validate_gain_table(entries, model, loop_hz),
-                              is_armed=lambda: commander.armed, on_installed=gains.replace_all)
-    vehicle.services = GcsServices(links, system_id=sysid, params=params, commander=commander,
-                                   view=vehicle, clock=hal.clock, missions=missions, files=[gain_file])
-    if missions.load_problem:
-        vehicle.notify("warning", missions.load_problem)
-    runner = CommandSchedule(schedule, vehicle)
+    sim = fw.sim
 
     def stop(signum, frame):
         sim.stop_requested = True
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
-    say(f"{board.name} board, {loop_hz} Hz loop, sysid {sysid}, "
+    say(f"{boot.BOARDS[args.board].name} board, {fw.loop_hz} Hz loop, sysid {fw.system_id}, "
         f"{'real time' if args.realtime else 'lockstep'}; plant at udp 127.0.0.1:{sim_port}, "
-        f"GCS {links[0].remote[1]}, API {links[1].remote[1]}")
-    reported = set()
-    while True:
-        frame = sim.wait_frame()
-        if frame is None:
-            break
-        runner.run_due(frame.imu.time_us)
-        vehicle.tick(frame)
-        if vehicle.services.reboot_requested:      # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, already acked
-            break
-        for kind in sim.stats.take_new():
-            if kind not in reported:
-                reported.add(kind)
-                vehicle.notify("warning", f"ignored {kind}")
-    try:
-        params.save()
-        storage.flush()
-    except Exception as exc:
-        say(f"error: parameters not saved at shutdown: {exc}")
-    st = vehicle.scheduler
-    bad = dict(sim.stats.counts, **vehicle.services.bad)
-    say(f"stopped at t={hal.clock.now_us() / 1e6:.3f} s after {st.tick_count} ticks, "
-        f"{st.overruns()} overruns, load {st.load * 100:.0f} %, bad input: {bad or 'none'}")
-    say("task mean/max us (overruns): " + ", ".join(f"{name} {ts.mean_us:.0f}/{ts.max_us} ({ts.overruns})"
-                                                    for name, ts in st.stats.items()))
-    if vehicle.services.reboot_requested:
-        reboot(argv, [sim, *links], say)
+        f"GCS {gcs_port}, API {api_port}")
+    while (frame := sim.wait_frame()) is not None and fw.step(frame):
+        pass
+    fw.shutdown()
+    if fw.reboot_requested:
+        reboot(argv, [sim, *fw.links], say)
     return 0
+
+
+def udp_gcs_links(instance: int, gcs_port: int, api_port: int) -> list[UdpGcsLink]:
+    """PX4 SITL's two links: GCS (QGroundControl, MAVProxy) and API (MAVSDK, MAVROS)."""
+    return [UdpGcsLink("gcs", ("127.0.0.1", GCS_LOCAL + instance), ("127.0.0.1", gcs_port)),
+            UdpGcsLink("api", ("127.0.0.1", API_LOCAL + instance), ("127.0.0.1", api_port))]
 
 
 def reboot(argv, links, say) -> None:

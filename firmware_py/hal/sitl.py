@@ -7,18 +7,15 @@ resent after a loss) is answered with the last controls, without a new tick.
 """
 from __future__ import annotations
 
-import math
 import socket
 import time
-from dataclasses import dataclass, field
 from typing import Sequence
 
-from quadsitl_common.mavlink_udp import mavlink, new_codec, parse_datagram
+from quadsitl_common import sim_codec as sc
 
-from ..messages import BaroSample, BatterySample, GpsSample, ImuSample, MagSample, SensorFrame
+from ..messages import ImuSample, SensorFrame
+from .sim_link import SimEndpoint
 
-LOCKSTEP_FLAG = 1                      # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
-MAG_BITS, BARO_BIT = 0b111 << 6, 1 << 9
 HEARTBEAT_PERIOD_S = 0.5
 
 
@@ -27,16 +24,6 @@ class MonotonicTimer:
 
     def __call__(self) -> int:
         return time.perf_counter_ns() // 1000
-
-
-class SimClock:
-    """Lockstep: time is the last HIL_SENSOR.time_usec."""
-
-    def __init__(self):
-        self.time_us = 0
-
-    def now_us(self) -> int:
-        return self.time_us
 
 
 class WallClock:
@@ -49,123 +36,19 @@ class WallClock:
         return (time.monotonic_ns() - self._t0) // 1000
 
 
-@dataclass
-class InputStats:
-    """Bad input counted per kind; ``new`` holds kinds not yet reported (report once)."""
-    counts: dict[str, int] = field(default_factory=dict)
-    new: list[str] = field(default_factory=list)
+class UdpSimLink(SimEndpoint):
+    """SensorInput + PwmOut over the plant's UDP sim port, in lockstep: block for the next
+    HIL_SENSOR, one tick per new sample, one reply per tick."""
 
-    def bad(self, kind: str) -> None:
-        n = self.counts.get(kind, 0) + 1
-        self.counts[kind] = n
-        if n == 1:
-            self.new.append(kind)
-
-    def take_new(self) -> list[str]:
-        out, self.new = self.new, []
-        return out
-
-
-def _finite(*values) -> bool:
-    return all(math.isfinite(v) for v in values)
-
-
-class UdpSimLink:
-    """SensorInput + PwmOut over the plant's UDP sim port."""
-
-    def __init__(self, plant_addr: tuple[str, int], *, lockstep: bool = True, loop_rate_hz: float = 400.0,
-                 bind_addr: tuple[str, int] = ("127.0.0.1", 0), system_id: int = 1):
+    def __init__(self, plant_addr: tuple[str, int], *, bind_addr: tuple[str, int] = ("127.0.0.1", 0),
+                 system_id: int = 1, lockstep: bool = True, clock=None):
+        super().__init__(system_id=system_id, lockstep=lockstep, clock=clock)
         self.plant_addr = plant_addr
-        self.lockstep = lockstep
-        self.period_s = 1.0 / loop_rate_hz
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(bind_addr)
-        self.mav = new_codec(system_id, mavlink.MAV_COMP_ID_AUTOPILOT1)
-        self.clock = SimClock() if lockstep else WallClock()
-        self.stats = InputStats()
-        self.stop_requested = False
-        self.connected = False
-        self._last_sensor_us = -1
-        self._last_reply: bytes | None = None
-        self._last_gps_us = -1
-        self._pending_gps: GpsSample | None = None
-        self._batteries: dict[int, BatterySample] = {}
-        self.truth = None                      # last HIL_STATE_QUATERNION (for logs and tests only)
-        self._frame: SensorFrame | None = None
-        self._fresh = False
-        self._next_tick = None
-        self._last_good = {}
 
-    # ------------------------------------------------------------------ decoding
-    def _handle(self, msg) -> SensorFrame | None:
-        kind = msg.get_type()
-        if kind == "HIL_SENSOR":
-            return self._on_sensor(msg)
-        if kind == "HIL_GPS":
-            self._on_gps(msg)
-        elif kind == "HIL_STATE_QUATERNION":
-            self.truth = msg
-        elif kind == "BATTERY_STATUS":
-            self._on_battery(msg)
-        elif kind != "HEARTBEAT":
-            self.stats.bad(f"unexpected {kind} on the sim link")
-        return None
-
-    def _on_gps(self, m) -> None:
-        if m.time_usec == self._last_gps_us:
-            return                               # the same fix, resent with its sample
-        vel = (m.vn / 100.0, m.ve / 100.0, m.vd / 100.0)
-        lat, lon, alt = m.lat * 1e-7, m.lon * 1e-7, m.alt / 1000.0
-        if not (_finite(lat, lon, alt) and -90 <= lat <= 90 and -180 <= lon <= 180):
-            self.stats.bad("HIL_GPS with an impossible position")
-            return
-        self._last_gps_us = m.time_usec
-        self._pending_gps = GpsSample(m.time_usec, lat, lon, alt, vel, m.fix_type, m.eph / 100.0,
-                                      m.epv / 100.0, m.satellites_visible)
-
-    def _on_battery(self, m) -> None:
-        cells = [v for v in m.voltages if v != 65535]
-        volts = sum(cells) / 1000.0 if cells else float("nan")
-        self._batteries[m.id] = BatterySample(self.clock.now_us(), m.id, volts, m.current_battery / 100.0,
-                                              m.battery_remaining / 100.0 if m.battery_remaining >= 0 else -1.0)
-
-    def _sanitised(self, name: str, values: tuple[float, ...]) -> tuple[float, ...] | None:
-        """Keep the last good value of a sensor that sent NaN/inf (counted)."""
-        if _finite(*values):
-            self._last_good[name] = values
-            return values
-        self.stats.bad(f"non-finite {name} in HIL_SENSOR")
-        return self._last_good.get(name)
-
-    def _on_sensor(self, m) -> SensorFrame | None:
-        t = m.time_usec
-        if t == self._last_sensor_us:
-            if self._last_reply is not None:
-                self.sock.sendto(self._last_reply, self.plant_addr)   # plant lost our reply
-            return None
-        if t < self._last_sensor_us:
-            self.stats.bad("HIL_SENSOR from the past")
-            return None
-        accel = self._sanitised("accel", (m.xacc, m.yacc, m.zacc))
-        gyro = self._sanitised("gyro", (m.xgyro, m.ygyro, m.zgyro))
-        if accel is None or gyro is None:
-            return None
-        mag = baro = None
-        if m.fields_updated & MAG_BITS:
-            f = self._sanitised("mag", (m.xmag, m.ymag, m.zmag))
-            mag = MagSample(t, f) if f is not None else None
-        if m.fields_updated & BARO_BIT:
-            b = self._sanitised("baro", (m.abs_pressure, m.temperature))
-            baro = BaroSample(t, b[0] * 100.0, b[1]) if b is not None else None
-        self._last_sensor_us = t
-        if self.lockstep:
-            self.clock.time_us = t
-        gps, self._pending_gps = self._pending_gps, None
-        return SensorFrame(ImuSample(t, accel, gyro), mag, baro, gps)
-
-    def _drain(self, block: bool) -> SensorFrame | None:
-        """Read datagrams; return the first new sensor frame (lockstep) or keep the newest (real time)."""
-        self.sock.settimeout(0.2 if block else 0.0)
+    def _receive(self):
+        """One datagram from the plant, or None after the socket's timeout; strangers are counted."""
         while True:
             try:
                 data, addr = self.sock.recvfrom(65535)
@@ -173,49 +56,70 @@ class UdpSimLink:
                 return None
             except (ConnectionResetError, InterruptedError):
                 continue
-            msgs, nbad = parse_datagram(self.mav, data)
-            if nbad:
-                self.stats.bad("malformed datagram on the sim link")
-            if addr != self.plant_addr:
-                if msgs:
-                    self.stats.bad("datagram from a stranger on the sim link")
-                continue
-            frame = None
-            for msg in msgs:
-                got = self._handle(msg)
-                frame = got or frame
-            if frame is not None:
-                self.connected = True
-                if self.lockstep:
-                    return frame
-                self._frame, self._fresh = frame, True
+            if addr == self.plant_addr:
+                return data
+            if sc.SimCodec.parse(data)[0]:
+                self.stats.bad("datagram from a stranger on the sim link")
+
+    def _announce(self, last_hb: float) -> float:
+        """HEARTBEAT to the plant until its samples arrive (lockstep contract step 1)."""
+        if not self.connected and time.monotonic() - last_hb > HEARTBEAT_PERIOD_S:
+            self.sock.sendto(self.heartbeat(), self.plant_addr)
+            return time.monotonic()
+        return last_hb
 
     # ------------------------------------------------------------------ SensorInput
     def wait_frame(self) -> SensorFrame | None:
         last_hb = 0.0
-        if self.lockstep:
-            while not self.stop_requested:
-                if not self.connected and time.monotonic() - last_hb > HEARTBEAT_PERIOD_S:
-                    last_hb = time.monotonic()
-                    self.sock.sendto(self.mav.heartbeat_encode(
-                        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0).pack(self.mav),
-                        self.plant_addr)
-                frame = self._drain(block=True)
-                if frame is not None:
-                    return frame
-            return None
-        # real time: tick on our own timer, with the newest sensor sample
+        self.sock.settimeout(0.2)
+        while not self.stop_requested:
+            last_hb = self._announce(last_hb)
+            data = self._receive()
+            if data is None:
+                continue
+            frame = self.on_datagram(data)
+            if frame is not None:
+                return frame
+            if self.resend is not None:
+                self.sock.sendto(self.resend, self.plant_addr)
+        return None
+
+    # ------------------------------------------------------------------ PwmOut
+    def write(self, pwm_us: Sequence[float], armed: bool) -> None:
+        self.sock.sendto(self.reply(pwm_us, armed), self.plant_addr)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class UdpRealtimeSimLink(UdpSimLink):
+    """Real time (no lockstep): tick on our own wall-clock timer with the newest samples."""
+
+    def __init__(self, plant_addr: tuple[str, int], *, loop_rate_hz: float = 400.0,
+                 bind_addr: tuple[str, int] = ("127.0.0.1", 0), system_id: int = 1):
+        super().__init__(plant_addr, bind_addr=bind_addr, system_id=system_id, lockstep=False,
+                         clock=WallClock())
+        self.period_s = 1.0 / loop_rate_hz
+        self._frame: SensorFrame | None = None
+        self._fresh = False
+        self._next_tick = None
+
+    def _drain(self) -> None:
+        self.sock.settimeout(0.0)
+        while (data := self._receive()) is not None:
+            frame = self.on_datagram(data)
+            if frame is not None:
+                self._frame, self._fresh = frame, True
+
+    def wait_frame(self) -> SensorFrame | None:
+        last_hb = 0.0
         now = time.monotonic()
         if self._next_tick is None:
             self._next_tick = now
         self._next_tick += self.period_s
         while not self.stop_requested:
-            if time.monotonic() - last_hb > HEARTBEAT_PERIOD_S and not self.connected:
-                last_hb = time.monotonic()
-                self.sock.sendto(self.mav.heartbeat_encode(
-                    mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0).pack(self.mav),
-                    self.plant_addr)
-            self._drain(block=False)
+            last_hb = self._announce(last_hb)
+            self._drain()
             if self._frame is not None:
                 break
             time.sleep(0.01)
@@ -225,7 +129,7 @@ class UdpSimLink:
             time.sleep(delay)
         elif delay < -0.1:
             self._next_tick = time.monotonic()      # far behind: do not burst
-        self._drain(block=False)
+        self._drain()
         if self.stop_requested or self._frame is None:
             return None
         f = self._frame
@@ -235,21 +139,6 @@ class UdpSimLink:
                             f.gps if self._fresh else None)
         self._fresh = False
         return frame
-
-    def batteries(self) -> list[BatterySample]:
-        return [self._batteries[k] for k in sorted(self._batteries)]
-
-    # ------------------------------------------------------------------ PwmOut
-    def write(self, pwm_us: Sequence[float], armed: bool) -> None:
-        controls = [min(max((p - 1000.0) / 1000.0, 0.0), 1.0) for p in pwm_us] + [0.0] * (16 - len(pwm_us))
-        mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
-        t = self._last_sensor_us if self.lockstep else self.clock.now_us()
-        self._last_reply = self.mav.hil_actuator_controls_encode(
-            max(t, 0), controls, mode, LOCKSTEP_FLAG if self.lockstep else 0).pack(self.mav)
-        self.sock.sendto(self._last_reply, self.plant_addr)
-
-    def close(self) -> None:
-        self.sock.close()
 
 
 class UdpGcsLink:

@@ -1,0 +1,176 @@
+"""One vehicle's firmware, built from its options and a sim link: what every runner shares.
+
+``python -m firmware_py`` (UDP lockstep or real time) and the in-process runner
+(gcs_tools/inprocess.py) both call ``Firmware(...)`` and then ``step(frame)`` once per
+sensor frame, so they run the same boot, the same task table and the same services; only
+the sim link (hal/sitl.py or hal/inprocess.py) and the GCS links differ.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+from . import boot
+from .command_schedule import CommandSchedule, parse_schedule
+from .hal import Hal
+from .hal.sitl import MonotonicTimer
+from .hal.storage import FileStorage, StorageFileMismatch, move_aside
+from .navigation.commander import Commander
+from .scheduler import SchedulerError, Task
+from .storage.mission_store import dataman_bytes
+from .vehicle import Vehicle
+
+
+class BootError(Exception):
+    """The firmware cannot start (bad option or parameter); the message says why."""
+
+
+@dataclass
+class FirmwareOptions:
+    board: str = "pixhawk"
+    instance: int = 0
+    eeprom: str | None = None                 # default eeprom-<board>-<i>.bin
+    wipe: bool = False
+    realtime: bool = False
+    commands: str = ""                        # 'T:VERB ARGS;...' at sim times
+    params: list[str] = field(default_factory=list)     # NAME=VALUE set at boot and stored
+    fault_after_bytes: int | None = None
+    debug_slow_task_us: int = 0
+
+    @property
+    def eeprom_path(self) -> str:
+        return self.eeprom or f"eeprom-{boot.BOARDS[self.board].name}-{self.instance}.bin"
+
+
+def open_dataman(path: str, wipe: bool, say) -> FileStorage:
+    """The pixhawk's dataman store (PX4 keeps missions on the microSD): a file next to the EEPROM."""
+    if wipe and (moved := move_aside(path)):
+        say(f"--wipe: old mission store kept as {moved}")
+    try:
+        return FileStorage(path, dataman_bytes())
+    except StorageFileMismatch as exc:
+        moved = move_aside(path)
+        say(f"mission store {path} is {exc.actual_bytes} bytes, expected {exc.expected_bytes}: "
+            f"kept aside as {moved}; no mission")
+        return FileStorage(path, dataman_bytes())
+
+
+def open_storage(opts: FirmwareOptions, say) -> FileStorage:
+    board, path = boot.BOARDS[opts.board], opts.eeprom_path
+    if opts.wipe and (moved := move_aside(path)):
+        say(f"--wipe: old EEPROM kept as {moved}")
+    try:
+        return FileStorage(path, board.storage_bytes, fault_after_bytes=opts.fault_after_bytes)
+    except StorageFileMismatch as exc:
+        moved = move_aside(path)
+        say(f"EEPROM file {path} is {exc.actual_bytes} bytes, a {board.name} has {exc.expected_bytes}: "
+            f"kept aside as {moved}; starting on defaults")
+        return FileStorage(path, board.storage_bytes, fault_after_bytes=opts.fault_after_bytes)
+
+
+class Firmware:
+    """Boot (EEPROM, parameters, gains, estimator, commander, services) and the per-frame step.
+
+    ``make_sim(loop_hz, system_id)`` returns the sim link (SensorInput + PwmOut + ``clock`` +
+    ``stats``); ``make_links(system_id)`` the GCS links. Raises BootError when it cannot start.
+    """
+
+    def __init__(self, opts: FirmwareOptions, *, make_sim: Callable, make_links: Callable,
+                 say: Callable[[str], None], log: Callable[[str], None]):
+        if not 0 <= opts.instance <= 200:
+            raise BootError("--instance must be in 0..200")
+        board = boot.BOARDS[opts.board]
+        try:
+            schedule = parse_schedule(opts.commands)
+        except ValueError as exc:
+            raise BootError(str(exc)) from None
+        self.say = say
+        self.storage = storage = open_storage(opts, say)
+        eeprom = boot.mount_storage(storage, board, storage.set_aside, say)
+        # pixhawk keeps missions in <eeprom>.dataman (mega2560: in the EEPROM)
+        dataman = None if boot.missions_in_eeprom(eeprom) else \
+            open_dataman(f"{opts.eeprom_path}.dataman", opts.wipe, say)
+        self.params = params = boot.load_params(eeprom, say, defaults={"MAV_SYS_ID": opts.instance + 1})
+        try:
+            boot.apply_boot_params(params, opts.params)
+        except ValueError as exc:
+            raise BootError(str(exc)) from None
+        if opts.params:
+            params.save()
+        self.loop_hz = loop_hz = params.get("SCHED_LOOP_RATE") if not params.is_default("SCHED_LOOP_RATE") \
+            else board.default_loop_hz
+        model = boot.vehicle_model(params)
+        gains = boot.load_gains(eeprom, params, model, say, loop_hz)
+        self.system_id = sysid = params.get("MAV_SYS_ID")
+        self.sim = sim = make_sim(loop_hz, sysid)
+        self.links = links = make_links(sysid)
+        hal = Hal(clock=sim.clock, storage=storage, sensors=sim, pwm=sim, links=links)
+        self.hal = hal
+        estimator = boot.build_estimator(params, model, loop_hz)
+        vehicle_ref = []
+        notify = lambda sev, text: vehicle_ref[0].notify(sev, text)   # noqa: E731
+        # the mission protocol (gcs/missions.py): the navigator flies the MissionService's mission
+        missions = boot.build_missions(eeprom, dataman, system_id=sysid, notify=notify, say=say)
+        commander = Commander(params, notify, missions=missions,
+                              attitude_capable=lambda: vehicle_ref[0].controller.holds_attitude,
+                              controller_problem=lambda: boot.controller_problem(params, gains))
+        timer = MonotonicTimer()
+        extra = []
+        if opts.debug_slow_task_us > 0:
+            # a deliberately slow 10 Hz task with a 1 ms budget, to show overrun accounting
+            def slow_task(us=opts.debug_slow_task_us):
+                end = timer() + us
+                while timer() < end:
+                    pass
+            extra.append(Task(slow_task, 10, 1000, priority=9, name="debug_slow"))
+        try:
+            vehicle = Vehicle(hal, params=params, estimator=estimator,
+                              controller_factory=lambda: boot.build_controller(params, model, gains, loop_hz),
+                              pwm_mapper=boot.build_pwm(params), commander=commander, loop_rate_hz=loop_hz,
+                              timer=timer, log=log, extra_tasks=extra)
+        except (SchedulerError, ValueError) as exc:
+            raise BootError(str(exc)) from None
+        vehicle_ref.append(vehicle)
+        self.vehicle = vehicle
+        from .gcs.services import GcsServices
+        # MAVFTP files (gcs/ftp.py): the gain table as /gains.bin, replaced only if boot's checks pass
+        from .storage.gain_file import GainTableFile
+        gain_file = GainTableFile(eeprom, validate=lambda entries: boot.validate_gain_table(entries, model, loop_hz),
+                                  is_armed=lambda: commander.armed, on_installed=gains.replace_all)
+        vehicle.services = GcsServices(links, system_id=sysid, params=params, commander=commander,
+                                       view=vehicle, clock=hal.clock, missions=missions, files=[gain_file])
+        if missions.load_problem:
+            vehicle.notify("warning", missions.load_problem)
+        self._runner = CommandSchedule(schedule, vehicle)
+        self._reported: set[str] = set()
+
+    @property
+    def reboot_requested(self) -> bool:
+        return self.vehicle.services.reboot_requested
+
+    def step(self, frame) -> bool:
+        """One main-loop tick on ``frame``; False when the firmware stops (a reboot was asked)."""
+        self._runner.run_due(frame.imu.time_us)
+        self.vehicle.tick(frame)
+        stats = self.sim.stats
+        if stats.new:
+            for kind in stats.take_new():
+                if kind not in self._reported:
+                    self._reported.add(kind)
+                    self.vehicle.notify("warning", f"ignored {kind}")
+        return not self.vehicle.services.reboot_requested
+
+    def shutdown(self) -> None:
+        """Store the parameters and report what the loop did (the process's last words)."""
+        say = self.say
+        try:
+            self.params.save()
+            self.storage.flush()
+        except Exception as exc:        # a failing EEPROM file: say so, the run is over anyway
+            say(f"error: parameters not saved at shutdown: {exc}")
+        st = self.vehicle.scheduler
+        bad = dict(self.sim.stats.counts, **self.vehicle.services.bad)
+        say(f"stopped at t={self.hal.clock.now_us() / 1e6:.3f} s after {st.tick_count} ticks, "
+            f"{st.overruns()} overruns, load {st.load * 100:.0f} %, bad input: {bad or 'none'}")
+        say("task mean/max us (overruns): " + ", ".join(
+            f"{name} {ts.mean_us:.0f}/{ts.max_us} ({ts.overruns})" for name, ts in st.stats.items()))
