@@ -39,15 +39,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def options_from_args(args) -> FirmwareOptions:
+    return FirmwareOptions(board=args.board, instance=args.instance, eeprom=args.eeprom, wipe=args.wipe,
+                           realtime=args.realtime, commands=args.commands, params=args.param,
+                           fault_after_bytes=args.fault_after_bytes,
+                           debug_slow_task_us=args.debug_slow_task_us)
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     exit_with_parent()                      # started by a launcher: end with it
     say = lambda text: print(f"firmware_py: {text}", file=sys.stderr, flush=True)   # noqa: E731
     i = args.instance
-    opts = FirmwareOptions(board=args.board, instance=i, eeprom=args.eeprom, wipe=args.wipe,
-                           realtime=args.realtime, commands=args.commands, params=args.param,
-                           fault_after_bytes=args.fault_after_bytes,
-                           debug_slow_task_us=args.debug_slow_task_us)
+    opts = options_from_args(args)
     sim_port = args.sim_port if args.sim_port is not None else SIM_PORT + i
     gcs_port = args.gcs_port if args.gcs_port is not None else GCS_REMOTE + i
     api_port = args.api_port if args.api_port is not None else API_REMOTE + i

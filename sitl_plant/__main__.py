@@ -107,23 +107,34 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def build_plant(args, af) -> Plant:
+    """The plant of these (parsed) options; the UDP process and the in-process runner share it."""
+    n, e, d, roll, pitch, yaw = args.initial
+    wind = Wind(args.wind, args.wind_step, args.disturbance, args.turbulence)
+    return Plant(af, frame=args.frame, home=args.home, sensor_rate_hz=args.sensor_rate,
+                 substeps=args.substeps, integrator=args.integrator, seed=args.seed,
+                 sensor_noise=not args.no_noise, motor_lag=not args.no_motor_lag, wind=wind,
+                 initial=InitialState((n, e, d), tuple(math.radians(a) for a in (roll, pitch, yaw))))
+
+
+def load_airframe(args):
+    """(airframe, None) or (None, the error line) for these options."""
+    if args.turbulence < 0 or not math.isfinite(args.turbulence):
+        return None, "--turbulence must be a finite number >= 0"
+    try:
+        return airframes.load(args.airframe, dict(args.overrides)), None
+    except airframes.AirframeError as exc:
+        return None, str(exc)
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     exit_with_parent()                      # started by a launcher: end with it
-    if args.turbulence < 0 or not math.isfinite(args.turbulence):
-        print("sitl_plant: error: --turbulence must be a finite number >= 0", file=sys.stderr)
+    af, problem = load_airframe(args)
+    if problem:
+        print(f"sitl_plant: error: {problem}", file=sys.stderr)
         return 2
-    try:
-        af = airframes.load(args.airframe, dict(args.overrides))
-    except airframes.AirframeError as exc:
-        print(f"sitl_plant: error: {exc}", file=sys.stderr)
-        return 2
-    n, e, d, roll, pitch, yaw = args.initial
-    wind = Wind(args.wind, args.wind_step, args.disturbance, args.turbulence)
-    plant = Plant(af, frame=args.frame, home=args.home, sensor_rate_hz=args.sensor_rate,
-                  substeps=args.substeps, integrator=args.integrator, seed=args.seed,
-                  sensor_noise=not args.no_noise, motor_lag=not args.no_motor_lag, wind=wind,
-                  initial=InitialState((n, e, d), tuple(math.radians(a) for a in (roll, pitch, yaw))))
+    plant = build_plant(args, af)
     port = SIM_PORT + args.instance if args.sim_port is None else args.sim_port
     if port > 65535:
         print(f"sitl_plant: error: sim port {port} is out of range", file=sys.stderr)
