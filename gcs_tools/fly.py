@@ -5,6 +5,7 @@ well, otherwise 1 with the reason (bad file, vehicle refused, failsafe, crash, t
     quadsitl fly mission.plan                     # lockstep at --speed max, report in sitl-run/
     quadsitl fly path.geojson --alt 10            # a polyline flown at 10 m
     quadsitl fly mission.waypoints --fail link-loss@30   # prove the failsafe path fails the run
+    quadsitl fly mission.plan --in-process        # plant and firmware in this process: faster
 
 A mission that does not end on the ground (no RTL/LAND item) is followed by RTL.
 """
@@ -231,7 +232,11 @@ def run_fly(args) -> int:
     workdir = Path(opts.workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     tlog = Path(args.tlog) if args.tlog else workdir / "flight.tlog"
-    fleet = Fleet(opts, echo=args.verbose)
+    if args.in_process:
+        from .inprocess_fleet import InProcessFleet
+        fleet = InProcessFleet(opts, echo=args.verbose)
+    else:
+        fleet = Fleet(opts, echo=args.verbose)
     def on_signal(*_):
         raise KeyboardInterrupt
     old = signal.signal(signal.SIGTERM, on_signal)
@@ -308,5 +313,8 @@ def register(sub) -> None:
     ap.add_argument("--no-report", action="store_true", help="skip the plots and metrics")
     ap.add_argument("--source-system", type=int, default=255)
     ap.add_argument("-v", "--verbose", action="store_true", help="echo the vehicle's log")
+    ap.add_argument("--in-process", action="store_true",
+                    help="plant and firmware in this process (no sim-link UDP, same trajectory; the GCS "
+                         "links stay UDP)")
     add_fleet_args(ap, count=False)
     ap.set_defaults(func=run_fly)

@@ -83,6 +83,19 @@ def test_fly_the_shipped_inspection_mission_succeeds_and_reports(tmp_path):
     assert along < 5.0 and cross < 5.0, cruise                          # cm
 
 
+def test_fly_in_process_flies_the_mission_with_no_sim_link_process(tmp_path):
+    """--in-process: plant and firmware run inside `quadsitl fly`; the GCS side is unchanged."""
+    from gcs_tools.mission_files import write_plan
+    write_plan(tmp_path / "out.plan", Mission(short_mission(30.0, 10.0).items, HOME))
+    r = quadsitl("fly", "out.plan", "--in-process", "--wipe", "--workdir", "run", "--no-report", *port_args(),
+                 cwd=tmp_path, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "items reached      3/3" in r.stdout and "mission complete, landed and disarmed" in r.stdout
+    assert (tmp_path / "run" / "flight.tlog").stat().st_size > 10_000
+    log = next((tmp_path / "run").glob("vehicle-*.log")).read_text()
+    assert "Ready for takeoff" in log and "stopped at t=" in log          # the firmware ran, and shut down
+
+
 def test_fly_a_broken_mission_file_exits_nonzero_with_the_line_and_starts_nothing(tmp_path):
     lat, lon, _ = ned_to_geodetic(20.0, 0.0, 0.0, HOME)
     (tmp_path / "bad.waypoints").write_text(
