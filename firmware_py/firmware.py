@@ -68,6 +68,22 @@ def open_storage(opts: FirmwareOptions, say) -> FileStorage:
         return FileStorage(path, board.storage_bytes, fault_after_bytes=opts.fault_after_bytes)
 
 
+def preload_mission(opts: FirmwareOptions, items, say) -> None:
+    """Store a mission in the vehicle's board storage before it boots (as if uploaded earlier):
+    the in-process runner's way to fly a mission without a ground station. --wipe applies."""
+    from .storage.mission_store import DatamanStore, EepromMissionStore
+    board = boot.BOARDS[opts.board]
+    storage = open_storage(opts, say)
+    eeprom = boot.mount_storage(storage, board, storage.set_aside, say)
+    if boot.missions_in_eeprom(eeprom):
+        EepromMissionStore(eeprom).save(items)
+    else:
+        dataman = open_dataman(f"{opts.eeprom_path}.dataman", opts.wipe, say)
+        DatamanStore(dataman, eeprom.board).save(items)
+        dataman.flush()
+    storage.flush()
+
+
 class Firmware:
     """Boot (EEPROM, parameters, gains, estimator, commander, services) and the per-frame step.
 

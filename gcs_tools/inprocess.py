@@ -21,9 +21,10 @@ import time
 from pathlib import Path
 
 from firmware_py import __main__ as firmware_cli
-from firmware_py.firmware import BootError, Firmware
+from firmware_py.firmware import BootError, Firmware, preload_mission
 from firmware_py.hal.inprocess import InProcessSimLink
 from firmware_py.navigation.commander import READY_TEXT
+from firmware_py.storage.mission_store import MissionItem
 from sitl_plant import __main__ as plant_cli
 from sitl_plant import truth_log
 from sitl_plant.sim_protocol import SimProtocol
@@ -60,7 +61,7 @@ class InProcessVehicle:
 
     def __init__(self, *, plant_args=(), firmware_args=(), seed: int = 0, instance: int = 0,
                  workdir: str | Path | None = None, gcs_links: bool = True, gcs_port: int | None = None,
-                 api_port: int | None = None, record: bool = True, log=sys.stderr):
+                 api_port: int | None = None, record: bool = True, mission=None, log=sys.stderr):
         self.log = log
         pargs = plant_cli.build_parser().parse_args(["--seed", str(seed), "--instance", str(instance),
                                                      *plant_args])
@@ -98,15 +99,24 @@ class InProcessVehicle:
                 self.ready.set()
             print(text, file=log, flush=True)
 
+        opts = firmware_cli.options_from_args(fargs)
+        if mission is not None:             # stored before boot, as a ground station would have
+            try:
+                preload_mission(opts, [as_mission_item(m) for m in mission], say)
+            except (ValueError, OSError) as exc:      # MissionStoreError names the sizes
+                raise InProcessError(f"mission not stored: {exc}") from None
+            opts.wipe = False
         try:
             self.firmware = Firmware(
-                firmware_cli.options_from_args(fargs), make_sim=make_sim,
+                opts, make_sim=make_sim,
                 make_links=(lambda sysid: firmware_cli.udp_gcs_links(instance, gcs, api)) if gcs_links
                 else (lambda sysid: []), say=say, log=fw_log)
         except BootError as exc:
             raise InProcessError(f"firmware: {exc}") from None
         self.stop_requested = False
         self.steps = 0
+        self._plant_done = self._closed = False
+        self._wall0 = time.monotonic()
 
     def _tee(self):
         logs = [x for x in (self.memory_log, self._file_log) if x is not None]
@@ -164,13 +174,24 @@ class InProcessVehicle:
     def stop(self) -> None:
         self.stop_requested = True
 
+    def finish_plant(self) -> None:
+        """What the plant process does at its exit: write its truth log and its summary line."""
+        if self._plant_done:
+            return
+        self._plant_done = True
+        if self._file_log is not None:
+            self._file_log.close()
+        print(f"sitl_plant: {self.protocol.summary(time.monotonic() - self._wall0)}", file=self.log, flush=True)
+
     def close(self) -> None:
-        """Store the parameters, close the links and the logs (the processes' exit path)."""
+        """The plant's exit, then the firmware's (parameters stored, links closed)."""
+        if self._closed:
+            return
+        self._closed = True
+        self.finish_plant()
         self.firmware.shutdown()
         for link in self.firmware.links:
             link.close()
-        if self._file_log is not None:
-            self._file_log.close()
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
@@ -182,16 +203,26 @@ class InProcessVehicle:
         return self.memory_log.columns()
 
 
+def as_mission_item(m) -> MissionItem:
+    """A MISSION_ITEM_INT (gcs_tools.mission_files items) as the vehicle stores it."""
+    if isinstance(m, MissionItem):
+        return m
+    return MissionItem(m.seq, m.frame, m.command, (m.param1, m.param2, m.param3, m.param4), m.x, m.y, m.z,
+                       bool(m.autocontinue))
+
+
 def simulate(*, duration_s: float, commands: str = "", seed: int = 0, plant_args=(), firmware_args=(),
              wipe: bool = True, gcs_links: bool = False, instance: int = 0, workdir=None,
-             log=None) -> dict:
+             mission=None, log=None) -> dict:
     """Fly one vehicle for ``duration_s`` of sim time with a command schedule
-    ('T:VERB ARGS;...', as the firmware's --commands) and return its truth log
-    {column: numpy array}. Deterministic: the same arguments give the same arrays."""
+    ('T:VERB ARGS;...', as the firmware's --commands; 'mission' starts a ``mission`` given as
+    mission_files items) and return its truth log {column: numpy array}. Deterministic: the
+    same arguments give the same arrays."""
     fw = [*firmware_args, *(["--wipe"] if wipe else []), *(["--commands", commands] if commands else [])]
     sink = log if log is not None else open_null()
     v = InProcessVehicle(plant_args=[*plant_args, "--duration", repr(float(duration_s))], firmware_args=fw,
-                         seed=seed, instance=instance, workdir=workdir, gcs_links=gcs_links, log=sink)
+                         seed=seed, instance=instance, workdir=workdir, gcs_links=gcs_links,
+                         mission=mission, log=sink)
     try:
         v.run()
         return v.truth()

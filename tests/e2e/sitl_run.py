@@ -37,3 +37,80 @@ class Sitl:
 
     def log_text(self) -> str:
         return (self.tmp / f"plant-{self.instance}.log").read_text()
+
+
+class _Thread:
+    """The part of subprocess.Popen the tests use, for a vehicle running in a thread."""
+
+    def __init__(self, thread, result: dict):
+        self.thread, self.result = thread, result
+
+    def wait(self, timeout=None):
+        self.thread.join(timeout)
+        if self.thread.is_alive():
+            import subprocess
+            raise subprocess.TimeoutExpired("in-process vehicle", timeout)
+        return self.poll()
+
+    def poll(self):
+        if self.thread.is_alive():
+            return None
+        return 1 if self.result.get("error") else 0
+
+    @property
+    def returncode(self):
+        return self.poll()
+
+
+class _InProcessProcs:
+    def __init__(self, plant: _Thread):
+        self.plant = self.firmware = plant
+
+
+class InProcessSitl:
+    """Sitl's interface with the vehicle in a thread of the test process (gcs_tools/inprocess.py):
+    the firmware-only e2e tests fly the same code without two processes and their start-up.
+    The GCS links are real UDP on the same kind of ports, so ground-station tests work as they are."""
+
+    def __init__(self, tmp_path: Path, *, plant_args=(), firmware_args=(), speed="max", seed=1,
+                 eeprom: Path | None = None):
+        import threading
+        from gcs_tools.inprocess import InProcessVehicle
+        self.tmp = tmp_path
+        self.instance = next(_instances) % 190
+        self.sim_port, self.gcs_port, self.api_port = None, free_udp_port(), free_udp_port()
+        self.truth_path = tmp_path / f"truth-{self.instance}.npz"
+        self._log = open(tmp_path / f"plant-{self.instance}.log", "w")
+        fw_args = list(firmware_args)
+        fw_args += ["--eeprom", str(eeprom if eeprom is not None else tmp_path / f"eeprom-{self.instance}.bin")]
+        self.vehicle = InProcessVehicle(plant_args=["--truth-log", str(self.truth_path), *plant_args],
+                                        firmware_args=fw_args, seed=seed, instance=self.instance,
+                                        gcs_port=self.gcs_port, api_port=self.api_port, record=False,
+                                        log=self._log)
+        self._result: dict = {}
+        pace = None if speed == "max" else float(speed)
+        thread = threading.Thread(target=self._run, args=(pace,), daemon=True,
+                                  name=f"vehicle-{self.instance}")
+        self.procs = _InProcessProcs(_Thread(thread, self._result))
+        thread.start()
+
+    def _run(self, pace):
+        try:
+            self.vehicle.run(speed=pace)
+        except Exception as exc:               # noqa: BLE001 - reported as the "process" failing
+            self._result["error"] = exc
+            print(f"in-process vehicle failed: {exc!r}", file=self._log, flush=True)
+        finally:
+            self.vehicle.finish_plant()
+
+    def stop(self):
+        self.vehicle.stop()
+        self.procs.plant.thread.join(30)
+        self.vehicle.close()
+        self._log.close()
+        if "error" in self._result:
+            raise self._result["error"]
+        return 0, 0
+
+    def log_text(self) -> str:
+        return (self.tmp / f"plant-{self.instance}.log").read_text()
