@@ -81,8 +81,10 @@ class InProcessSitl:
         self.sim_port, self.gcs_port, self.api_port = None, free_udp_port(), free_udp_port()
         self.truth_path = tmp_path / f"truth-{self.instance}.npz"
         self._log = open(tmp_path / f"plant-{self.instance}.log", "w")
-        fw_args = list(firmware_args)
-        fw_args += ["--eeprom", str(eeprom if eeprom is not None else tmp_path / f"eeprom-{self.instance}.bin")]
+        # as sitl.start: the default image first, so an --eeprom in firmware_args wins
+        fw_args = ["--eeprom", str(tmp_path / f"eeprom-{self.instance}.bin"), *firmware_args]
+        if eeprom is not None:
+            fw_args += ["--eeprom", str(eeprom)]
         self.vehicle = InProcessVehicle(plant_args=["--truth-log", str(self.truth_path), *plant_args],
                                         firmware_args=fw_args, seed=seed, instance=self.instance,
                                         gcs_port=self.gcs_port, api_port=self.api_port, record=False,

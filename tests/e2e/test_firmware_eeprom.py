@@ -1,14 +1,15 @@
-"""The firmware's emulated EEPROM across restarts, power cuts and corruption (real processes)."""
+"""The firmware's emulated EEPROM across restarts, power cuts and corruption. The vehicle runs in
+process (tests/e2e/sitl_run.py), except where a real process must die inside a write."""
 import subprocess
 import sys
 import time
 
 from tests.ground_station import M, GroundStation
-from tests.e2e.sitl_run import Sitl
+from tests.e2e.sitl_run import InProcessSitl, Sitl
 
 
 def set_param(tmp_path, eeprom, name, value, *, extra_fw=()):
-    run = Sitl(tmp_path, eeprom=eeprom, firmware_args=list(extra_fw))
+    run = InProcessSitl(tmp_path, eeprom=eeprom, firmware_args=list(extra_fw))
     gcs = GroundStation(run.gcs_port, target_system=run.instance + 1)
     try:
         gcs.wait_heartbeat()
@@ -26,7 +27,7 @@ def echo_time(gcs):
 
 
 def read_param(tmp_path, eeprom, name):
-    run = Sitl(tmp_path, eeprom=eeprom)
+    run = InProcessSitl(tmp_path, eeprom=eeprom)
     gcs = GroundStation(run.gcs_port, target_system=run.instance + 1)
     try:
         gcs.wait_heartbeat()

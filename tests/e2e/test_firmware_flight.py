@@ -1,10 +1,11 @@
-"""Plant + firmware over UDP, flown by a pymavlink ground station: arm, take off, hold, land."""
+"""Plant + firmware (in process, tests/e2e/sitl_run.py) flown by a pymavlink ground station over the
+firmware's UDP GCS link: arm, take off, hold, land."""
 import numpy as np
 import pytest
 
 from sitl_plant import truth_log
 from tests.ground_station import M, GroundStation
-from tests.e2e.sitl_run import Sitl
+from tests.e2e.sitl_run import InProcessSitl as Sitl
 
 HOLD_S = 20.0
 SETTLE_S = 4.0

@@ -1,4 +1,4 @@
-"""A scheduled gain table flown by the firmware process in the plant, over UDP lockstep.
+"""A scheduled gain table flown by the firmware in the plant (in-process lockstep, same trajectory as UDP).
 
 Seed 001 sec. 6.2: the attitude references x_eq,1..4 (eq. 6.16-6.19), 5 s each from
 x0 = 1.10 x_eq,1, with the table's attitude6 entries (Elkrief, lambda* of sec. 6.2.5) written
@@ -16,7 +16,7 @@ from firmware_py.model import DEFAULT_MODEL
 from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.gains import load_table, store_table
 from sitl_plant import truth_log
-from tests.e2e.sitl_run import Sitl
+from tests.e2e.sitl_run import InProcessSitl as Sitl
 
 T0 = 12.0                     # the attitude run starts here (after take-off to 5 m)
 SEG = 5.0

@@ -1,4 +1,5 @@
-"""GCS services against the real processes, with pymavlink as the client: REQUEST_MESSAGE,
+"""GCS services over their real UDP links (the vehicle in process; the reboot test restarts a real
+process), with pymavlink as the client: REQUEST_MESSAGE,
 SET_MESSAGE_INTERVAL, PREFLIGHT_STORAGE, the MAVFTP NAK and DO_SET_MODE while flying."""
 import math
 import struct
@@ -8,7 +9,7 @@ import pytest
 
 from firmware_py.gcs import px4_modes
 from tests.ground_station import M, GroundStation
-from tests.e2e.sitl_run import Sitl
+from tests.e2e.sitl_run import InProcessSitl, Sitl
 
 FTP_HEADER = struct.Struct("<HBBBBBBI")
 LOITER = px4_modes.custom_mode("AUTO", "LOITER")
@@ -34,7 +35,7 @@ class Client(GroundStation):
 
 @pytest.fixture(scope="module")
 def vehicle(tmp_path_factory):
-    run = Sitl(tmp_path_factory.mktemp("gcs_services"), firmware_args=["--wipe"])
+    run = InProcessSitl(tmp_path_factory.mktemp("gcs_services"), firmware_args=["--wipe"])
     gcs = Client(run.gcs_port, target_system=run.instance + 1)
     try:
         gcs.wait_heartbeat()

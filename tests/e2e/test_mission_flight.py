@@ -1,4 +1,4 @@
-"""A flown inspection mission, plant + firmware over UDP: upload with pymavlink, arm, start, every
+"""A flown inspection mission, plant + firmware in process, the ground station over UDP: upload with pymavlink, arm, start, every
 MISSION_ITEM_REACHED seen, return to launch and land at home; the truth log stays within the
 seed 000 inspection limits (speed <= 4 m/s, body rates <= 75 deg/s) the whole time."""
 import math
@@ -8,7 +8,7 @@ import numpy as np
 
 from sitl_plant import truth_log
 from tests.ground_station import M, GroundStation
-from tests.e2e.sitl_run import Sitl
+from tests.e2e.sitl_run import InProcessSitl as Sitl
 from tests.e2e.test_mission_protocol import upload
 
 HOME = (-15.7939, -47.8828)

@@ -1,4 +1,4 @@
-"""The mission protocol against the real processes: a QGC WPL 110 file uploaded with pymavlink,
+"""The mission protocol over the firmware's real UDP GCS link (the vehicle in process): a QGC WPL 110 file uploaded with pymavlink,
 downloaded back, kept across a firmware restart, and uploaded through a lossy UDP proxy."""
 import random
 import select
@@ -11,7 +11,7 @@ from pymavlink import mavwp
 
 from tests.ground_station import M, GroundStation
 from tests.conftest import free_udp_port
-from tests.e2e.sitl_run import Sitl
+from tests.e2e.sitl_run import InProcessSitl as Sitl
 
 # seq current frame command p1 p2 p3 p4 lat lon alt autocontinue: an inspection pass along the bike path
 WPL = """QGC WPL 110
