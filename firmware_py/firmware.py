@@ -188,5 +188,8 @@ class Firmware:
         bad = dict(self.sim.stats.counts, **self.vehicle.services.bad)
         say(f"stopped at t={self.hal.clock.now_us() / 1e6:.3f} s after {st.tick_count} ticks, "
             f"{st.overruns()} overruns, load {st.load * 100:.0f} %, bad input: {bad or 'none'}")
+        timing = getattr(self.sim, "timing_report", None)       # real time only
+        if timing is not None:
+            say(timing())
         say("task mean/max us (overruns): " + ", ".join(
             f"{name} {ts.mean_us:.0f}/{ts.max_us} ({ts.overruns})" for name, ts in st.stats.items()))

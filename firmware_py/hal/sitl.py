@@ -14,6 +14,7 @@ from typing import Sequence
 from quadsitl_common import sim_codec as sc
 
 from ..messages import ImuSample, SensorFrame
+from .pacing import DEFAULT_SPIN_S, TickPacer
 from .sim_link import SimEndpoint
 
 HEARTBEAT_PERIOD_S = 0.5
@@ -93,16 +94,20 @@ class UdpSimLink(SimEndpoint):
 
 
 class UdpRealtimeSimLink(UdpSimLink):
-    """Real time (no lockstep): tick on our own wall-clock timer with the newest samples."""
+    """Real time (no lockstep): tick on our own wall-clock schedule with the newest samples.
+
+    The TickPacer (hal/pacing.py) keeps the period on an absolute schedule, sleeping and then
+    busy-waiting the last ``spin_s``; ``pacer`` holds the lateness statistics that the shutdown
+    line, SYS_STATUS and `make bench` report."""
 
     def __init__(self, plant_addr: tuple[str, int], *, loop_rate_hz: float = 400.0,
-                 bind_addr: tuple[str, int] = ("127.0.0.1", 0), system_id: int = 1):
+                 bind_addr: tuple[str, int] = ("127.0.0.1", 0), system_id: int = 1,
+                 spin_s: float = DEFAULT_SPIN_S):
         super().__init__(plant_addr, bind_addr=bind_addr, system_id=system_id, lockstep=False,
                          clock=WallClock())
-        self.period_s = 1.0 / loop_rate_hz
+        self.pacer = TickPacer(1.0 / loop_rate_hz, spin_s=spin_s)
         self._frame: SensorFrame | None = None
         self._fresh = False
-        self._next_tick = None
 
     def _drain(self) -> None:
         self.sock.settimeout(0.0)
@@ -113,25 +118,15 @@ class UdpRealtimeSimLink(UdpSimLink):
 
     def wait_frame(self) -> SensorFrame | None:
         last_hb = 0.0
-        now = time.monotonic()
-        if self._next_tick is None:
-            self._next_tick = now
-        self._next_tick += self.period_s
-        while not self.stop_requested:
+        while self._frame is None and not self.stop_requested:      # before the first sample
             last_hb = self._announce(last_hb)
             self._drain()
-            if self._frame is not None:
-                break
-            time.sleep(0.01)
-            self._next_tick = time.monotonic()
-        delay = self._next_tick - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-        elif delay < -0.1:
-            self._next_tick = time.monotonic()      # far behind: do not burst
-        self._drain()
-        if self.stop_requested or self._frame is None:
+            if self._frame is None:
+                time.sleep(0.01)
+        if self.stop_requested:
             return None
+        self.pacer.wait()
+        self._drain()
         f = self._frame
         t = self.clock.now_us()
         frame = SensorFrame(ImuSample(t, f.imu.accel_frd_m_s2, f.imu.gyro_frd_rad_s),
@@ -139,6 +134,12 @@ class UdpRealtimeSimLink(UdpSimLink):
                             f.gps if self._fresh else None)
         self._fresh = False
         return frame
+
+    def timing_report(self) -> str:
+        p50, p99, worst = self.pacer.lateness_percentiles_us()
+        return (f"tick start lateness p50/p99/max {p50:.0f}/{p99:.0f}/{worst:.0f} us, "
+                f"{self.pacer.late_count} late > 0.5 ms, {self.pacer.overruns} over a period, "
+                f"{self.pacer.reanchors} re-anchored, busy-wait {self.pacer.spin_fraction * 100:.0f} % CPU")
 
 
 class UdpGcsLink:
