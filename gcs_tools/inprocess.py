@@ -155,6 +155,8 @@ class InProcessVehicle:
         self.plant.advance(*got)
         proto.stats.steps += 1
         self.steps += 1
+        if self.steps == 1:
+            proto.stats.first_step = (time.monotonic(), self.plant.time_us)
         return running
 
     def run(self, until_s: float | None = None, *, speed: float | None = None) -> None:

@@ -8,7 +8,7 @@ Vehicle i listens to its plant on UDP 4560+i and sends to 14550+i (GCS) and 1454
 from 18570+i and 14580+i. A vehicle is ready when its firmware says "Ready for takeoff!"
 (its prearm checks pass, as PX4 prints). Both processes of a vehicle share one CPU by default:
 in lockstep they alternate anyway, and waking a process on the other core costs more than
-the work (measured 2-3x).
+the work (measured 2-3x); the vehicles of a fleet are spread over the CPUs.
 """
 from __future__ import annotations
 
@@ -229,7 +229,7 @@ class Fleet:
                 plant_args, fw_args, speed = self._args(v)
                 v.procs = start(v.instance, speed=speed, seed=self.o.seed + v.instance - self.o.instance_base,
                                 plant_args=plant_args, firmware_args=fw_args, workdir=self.o.workdir,
-                                pin_cpu=0 if self.o.pin else None, sim_port=v.sim_port, gcs_port=v.gcs_port,
+                                pin_cpu=self._cpu(v) if self.o.pin else None, sim_port=v.sim_port, gcs_port=v.gcs_port,
                                 api_port=v.api_port, eeprom=v.eeprom, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT)
                 v.pump = _LogPump((v.procs.plant.stdout, v.procs.firmware.stdout), v.log,
@@ -238,6 +238,11 @@ class Fleet:
             self.stop()
             raise
         return self
+
+    def _cpu(self, v: SitlVehicle) -> int:
+        """A vehicle's two processes share one CPU (they alternate); vehicles spread over the CPUs."""
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [0]
+        return cpus[(v.instance - self.o.instance_base) % len(cpus)]
 
     def wait_ready(self, timeout_s: float = 120.0, stop: threading.Event | None = None) -> None:
         """Until every vehicle's firmware says it is ready to arm; SitlError naming the first that

@@ -91,14 +91,18 @@ class LockstepSimulator(SimProtocol):
                 lag = target - time.monotonic()
                 if lag > 0:
                     time.sleep(lag)
-                elif lag < -0.25:     # far behind (stalled firmware): do not burst to catch up
-                    wall0 -= lag
+                else:
+                    self.stats.behind_s = max(self.stats.behind_s, -lag)
+                    if lag < -0.25:     # far behind (stalled firmware): do not burst to catch up
+                        wall0 -= lag
             got = self.exchange(datagram, sample.time_us)
             if got is None:
                 break
             pwm_us, armed = got
             self.plant.advance(pwm_us, armed)
             self.stats.steps += 1
+            if self.stats.steps == 1:
+                self.stats.first_step = (time.monotonic(), self.plant.time_us)
         return self.stats
 
     def run_free(self) -> LinkStats:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from dataclasses import dataclass, field
 
 from quadsitl_common import sim_codec as sc
@@ -28,6 +29,14 @@ class LinkStats:
     resends: int = 0
     stale_replies: int = 0
     bad: dict[str, int] = field(default_factory=dict)
+    first_step: tuple[float, int] | None = None      # (wall s, sim us) after the first reply
+    behind_s: float = 0.0                            # --speed S: worst lag behind the pace
+
+    def steady_ratio(self, now_wall_s: float, now_sim_us: int) -> float | None:
+        """Sim seconds per wall second since the first reply (start-up excluded)."""
+        if self.first_step is None or now_wall_s <= self.first_step[0]:
+            return None
+        return (now_sim_us - self.first_step[1]) * 1e-6 / (now_wall_s - self.first_step[0])
 
     def total_bad(self) -> int:
         return sum(self.bad.values())
@@ -136,5 +145,8 @@ class SimProtocol:
         st = self.stats
         sim_s = self.plant.time_us * 1e-6
         bad = ", ".join(f"{k} {v}" for k, v in sorted(st.bad.items())) or "none"
+        steady = st.steady_ratio(time.monotonic(), self.plant.time_us)
+        pace = f"{steady:.3f}x from the first reply, " if steady is not None else ""
         return (f"done: {sim_s:.3f} s simulated in {wall_s:.2f} s wall ({sim_s / max(wall_s, 1e-9):.1f}x), "
+                f"{pace}at most {st.behind_s * 1000:.0f} ms behind the pace, "
                 f"{st.steps} steps, {st.resends} resends, {st.stale_replies} stale replies, bad input: {bad}")
