@@ -75,6 +75,30 @@ def main() -> None:
               f"late {r.late}/{r.ticks}  overruns {r.overruns}  "
               f"CPU {100 * r.cpu_fraction:4.1f} % (spinning {100 * r.spin_fraction:4.1f} %)  "
               f"{'ok' if r.p99_us <= GOAL_P99_US else 'MISSES the goal'}")
+    print(f"  the firmware itself, --realtime hover for 10 s (plant paced to the wall clock):\n"
+          f"    {firmware_realtime()}")
+
+
+def firmware_realtime(seconds: float = 10.0) -> str:
+    """The real firmware in --realtime with a wall-clock plant: its own lateness report line."""
+    import re
+    import tempfile
+    from gcs_tools import sitl
+    from tests.conftest import free_udp_port
+    with tempfile.TemporaryDirectory() as tmp:
+        log = open(Path(tmp) / "log.txt", "w+")
+        procs = sitl.start(92, speed="1", seed=1, plant_args=["--no-lockstep", "--duration", str(seconds)],
+                           firmware_args=["--wipe", "--realtime", "--commands", "2:arm;2.5:takeoff 2"],
+                           workdir=tmp, sim_port=free_udp_port(), gcs_port=free_udp_port(),
+                           api_port=free_udp_port(), stdout=log, stderr=log)
+        procs.plant.wait(timeout=seconds * 4 + 30)
+        procs.stop()
+        log.seek(0)
+        text = log.read()
+    m = re.search(r"tick start lateness (.*)", text)
+    ticks = re.search(r"after (\d+) ticks, (\d+) overruns", text)
+    return (m.group(1) if m else "no report") + (f"; {ticks.group(1)} ticks, {ticks.group(2)} task overruns"
+                                                 if ticks else "")
 
 
 if __name__ == "__main__":
