@@ -41,6 +41,7 @@ Non-finite inputs or outputs give the hover volts with ``nonfinite`` set; disarm
 from __future__ import annotations
 
 import math
+from operator import mul
 from typing import NamedTuple
 
 import numpy as np
@@ -293,10 +294,8 @@ class ScheduledStateFeedback:
         out = []
         m = self._m if e.method == "bar-shalom" else (1.0, 1.0, 1.0, 1.0)
         for k in range(4):
-            row = rows[k]
-            acc = 0.0
-            for j, v in enumerate(dx):
-                acc += row[j] * v
+            # the row times dx, summed left to right as the plain loop would (C speed)
+            acc = sum(map(mul, rows[k], dx), 0.0)
             u = u0[k] - m[k] * acc
             if plan is not None:
                 u += ff[k]
