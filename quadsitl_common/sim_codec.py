@@ -50,44 +50,36 @@ class _Layout:
         self.fieldnames = tuple(cls.fieldnames)
         ordered = list(cls.ordered_fieldnames)
         lengths = dict(zip(ordered, cls.array_lengths))      # pymavlink lists them in wire order
-        # flat struct values -> fields in wire order (arrays grouped) -> definition order
-        self._slices = []
-        i = 0
-        for name in ordered:
-            n = lengths[name]
-            self._slices.append((i, i + n) if n else (i, None))
-            i += n or 1
-        self._wire_index = [ordered.index(f) for f in cls.fieldnames]
-        self._identity = ordered == list(cls.fieldnames) and not any(cls.array_lengths)
-        self._pack_order = [(cls.fieldnames.index(f), bool(lengths[f])) for f in ordered]
         # MAVLink 2 extension fields come last; a sender that leaves them out sends zeros
         self._defaults = tuple([0] * lengths[f] if lengths[f] else 0 for f in cls.fieldnames)
         name = self.name
         self.tuple = type(name, (namedtuple(name, self.fieldnames),),
                           {"__slots__": (), "get_type": lambda self, _n=name: _n})
+        # One packer and one unpacker per message, generated from the layout as pymavlink
+        # generates its classes: definition order <-> wire order, arrays flattened/grouped.
+        where, i = {}, 0
+        for f in ordered:
+            n = lengths[f]
+            where[f] = (i, i + n) if n else (i, None)
+            i += n or 1
+        args = ", ".join(f"*v[{cls.fieldnames.index(f)}]" if lengths[f] else f"v[{cls.fieldnames.index(f)}]"
+                         for f in ordered)
+        fields = ", ".join(f"list(f[{a}:{b}])" if b is not None else f"f[{a}]"
+                           for a, b in (where[f] for f in cls.fieldnames))
+        env = {"pack": self.struct.pack, "unpack": self.struct.unpack_from, "make": self.tuple}
+        self._pack = eval(f"lambda v: pack({args})", env)                 # noqa: S307 - our own source
+        self._unpack = eval(f"lambda p: (lambda f: make({fields}))(unpack(p))", env)   # noqa: S307
 
     def pack_payload(self, values) -> bytes:
         """Definition-order values (arrays as sequences) -> the full payload."""
         if len(values) < len(self._defaults):
             values = (*values, *self._defaults[len(values):])
-        if self._identity:
-            return self.struct.pack(*values)
-        flat = []
-        for defn, is_array in self._pack_order:
-            if is_array:
-                flat.extend(values[defn])
-            else:
-                flat.append(values[defn])
-        return self.struct.pack(*flat)
+        return self._pack(values)
 
     def unpack(self, payload: bytes):
         if len(payload) < self.size:                  # MAVLink 2 strips trailing zero bytes
             payload = payload + bytes(self.size - len(payload))
-        flat = self.struct.unpack_from(payload)
-        if self._identity:
-            return self.tuple._make(flat)
-        wire = [flat[a] if b is None else list(flat[a:b]) for a, b in self._slices]
-        return self.tuple._make([wire[j] for j in self._wire_index])
+        return self._unpack(payload)
 
 
 _LAYOUTS: dict[int, _Layout] = {}
@@ -117,15 +109,13 @@ class SimCodec:
 
     def pack(self, lay: _Layout, *values) -> bytes:
         """One MAVLink 2 frame of ``lay``'s message, fields in definition order."""
-        payload = lay.pack_payload(values)
-        n = len(payload)
-        while n > 1 and payload[n - 1] == 0:          # as pymavlink: trailing zeros are stripped
-            n -= 1
+        # as pymavlink: trailing zero bytes are stripped, one byte stays
+        payload = lay.pack_payload(values).rstrip(b"\0") or b"\0"
         mid = lay.msgid
-        head = _HEADER_V2.pack(MAGIC_V2, n, 0, 0, self.seq, self.system_id, self.component_id,
+        head = _HEADER_V2.pack(MAGIC_V2, len(payload), 0, 0, self.seq, self.system_id, self.component_id,
                                mid & 0xFFFF, mid >> 16)
         self.seq = (self.seq + 1) & 0xFF
-        body = head + payload[:n]
+        body = head + payload
         return body + _CRC.pack(x25crc(body[1:] + lay.crc_extra))
 
     @staticmethod
