@@ -17,6 +17,10 @@ A and B are the Jacobians df/dx, df/du at (x_eq, u_eq) by the central difference
 f'(x0) = (f(x0 + h) - f(x0 - h)) / 2h with h = 1e-5 (eq. 4.14). The linear model is
 in deviations x~ = x - x_eq, u~ = u - u_eq (eq. 4.15). ``hover_ab_closed_form``
 gives the same matrices in closed form (Annex B.1 of the seed) for the tests.
+
+``expm`` and ``zoh`` discretise a linear model in plain numpy: the boot's checks (a stored
+gain table's stability at the loop period) and the estimator's design run at every start-up,
+and importing scipy for one matrix exponential costs more than the whole start-up may.
 """
 from __future__ import annotations
 
@@ -28,6 +32,14 @@ import numpy as np
 from ..model import VehicleModel
 
 H_DIFF = 1e-5          # seed 001 eq. 4.14
+# Higham 2005, "The scaling and squaring method for the matrix exponential revisited":
+# the [13/13] Pade coefficients b_0..b_13 (over b_0, so that e^0 = I exactly) and the 1-norm
+# up to which it needs no scaling
+_PADE13 = tuple(b / 64764752532480000.0 for b in (
+    64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
+    129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
+    40840800.0, 960960.0, 16380.0, 182.0, 1.0))
+_THETA13 = 5.371920351148152
 
 
 class LinearModel(NamedTuple):
@@ -136,3 +148,40 @@ def hover_ab_closed_form(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
     B[10] = c * g * d / iyy * np.array([1.0, 0.0, -1.0, 0.0])
     B[11] = c * g * k / izz * np.array([-1.0, 1.0, -1.0, 1.0])
     return A, B
+
+
+def expm(M) -> np.ndarray:
+    """e^M of a square matrix: [13/13] Pade approximant with scaling and squaring (Higham
+    2005, Algorithm 2.3 at degree 13), accurate to a few ulps as ``scipy.linalg.expm``."""
+    A = np.array(M, dtype=float)
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or not np.all(np.isfinite(A)):
+        raise ValueError(f"expm needs a finite square matrix, got shape {A.shape}")
+    norm = float(np.linalg.norm(A, 1))
+    s = max(0, int(math.ceil(math.log2(norm / _THETA13)))) if norm > _THETA13 else 0
+    A = A / 2.0 ** s
+    b = _PADE13
+    ident = np.eye(A.shape[0])
+    A2 = A @ A
+    A4 = A2 @ A2
+    A6 = A4 @ A2
+    U = A @ (A6 @ (b[13] * A6 + b[11] * A4 + b[9] * A2)
+             + b[7] * A6 + b[5] * A4 + b[3] * A2 + b[1] * ident)
+    V = A6 @ (b[12] * A6 + b[10] * A4 + b[8] * A2) + b[6] * A6 + b[4] * A4 + b[2] * A2 + b[0] * ident
+    E = np.linalg.solve(V - U, V + U)
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def zoh(A, B, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Phi, Gamma) of x' = A x + B u with u held over each period dt (zero-order hold):
+    e^([[A, B], [0, 0]] dt) = [[Phi, Gamma], [0, I]] (as ``control.c2d(..., "zoh")``)."""
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.atleast_2d(np.asarray(B, dtype=float))
+    n, m = B.shape
+    if A.shape != (n, n):
+        raise ValueError(f"A {A.shape} and B {B.shape} do not fit")
+    if not dt > 0.0:
+        raise ValueError(f"dt must be > 0, got {dt}")
+    E = expm(np.block([[A, B], [np.zeros((m, n + m))]]) * dt)
+    return E[:n, :n], E[:n, n:]

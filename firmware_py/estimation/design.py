@@ -4,15 +4,23 @@ Every gain here is the steady-state gain of a discrete Kalman filter, obtained a
 seed 001 ch. V (Velosa 2011, sec. 5.5, eq. 5.29 ``Kest = kalmd(sys, Qk, Rk, ts)``):
 
 1. a continuous model ``x' = A x + B u + G w``, ``y = C x + v`` (eq. 5.10);
-2. ``control.c2d`` (zero-order hold) at the period at which the measurement arrives, and the
+2. c2d (zero-order hold) at the period at which the measurement arrives, and the
    discrete process-noise covariance ``Qd = int_0^Ts e^{A t} G Qc G' e^{A' t} dt`` (Van Loan),
    which is what MATLAB's ``kalmd`` does;
-3. ``control.dlqe(Phi, I, C, Qd, Rd)``. python-control returns the *predictor* gain
-   ``L = Phi P C' (C P C' + R)^-1`` and the a-priori covariance ``P`` (solution of the DARE).
+3. dlqe ``(Phi, I, C, Qd, Rd)``: the *predictor* gain ``L = Phi P C' (C P C' + R)^-1``
+   and the a-priori covariance ``P`` (solution of the DARE).
    The estimator runs in the *current* (filter) form of eq. 5.18 with a prediction step in
    front (the [interp] of control_spec A7): ``x_bar = Phi x_hat + Gamma u``,
    ``x_hat = x_bar + M (y - C x_bar)`` with **M = P C' (C P C' + R)^-1** (eq. 5.22). ``L``
-   is kept for inspection; ``L = Phi M`` holds and is tested.
+   is kept for inspection (``L = Phi M``; tested against ``control.dlqe``).
+
+The design runs at every boot (it depends on EST_* parameters and the loop rate), so it is
+done in plain numpy: importing scipy and python-control would cost about 1 s, twice the
+whole start-up budget. ``c2d`` is ``control.linearize.zoh`` (a [13/13] Pade ``expm``), and
+``dlqe`` is ``filter_dare``, the structure-preserving doubling algorithm on the DARE (a few
+dozen small products, quadratic convergence; its DARE residual is at round-off). Both match
+``control.c2d`` / ``control.dlqe`` to ~1e-11 relative, which the tests hold them to; being
+plain deterministic numpy, every boot designs bit-identical gains.
 
 A sensor that delivers every N loop ticks gets a gain designed with the model discretised at
 its own period (c2d at N T): between its samples the channel only predicts, so the N-step
@@ -47,10 +55,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
-import control
 import numpy as np
-from scipy.linalg import expm
 
+from ..control.linearize import expm, zoh
 from ..model import V_MAX, VehicleModel
 
 # ISA troposphere (ICAO Doc 7488): the same constants as the plant's atmosphere model.
@@ -156,15 +163,13 @@ class KalmanDesign:
         self.Qc = np.atleast_2d(np.asarray(Qc, float))
         self.Rd = np.atleast_2d(np.asarray(Rd, float))
         n = self.A.shape[0]
-        sysd = control.c2d(control.ss(self.A, self.B, self.C, np.zeros((self.C.shape[0], self.B.shape[1]))),
-                           self.ts_s, method="zoh")
-        self.Phi = np.asarray(sysd.A)
-        self.Gamma = np.asarray(sysd.B)
+        self.Phi, self.Gamma = zoh(self.A, self.B, self.ts_s)
         self.Qd = van_loan_qd(self.A, self.G, self.Qc, self.ts_s)
-        L, P, E = control.dlqe(self.Phi, np.eye(n), self.C, self.Qd, self.Rd)
-        self.L, self.P, self.poles = np.asarray(L), np.asarray(P), np.asarray(E)
+        self.P = filter_dare(self.Phi, self.C, self.Qd, self.Rd)
         S = self.C @ self.P @ self.C.T + self.Rd
         self.M = self.P @ self.C.T @ np.linalg.inv(S)
+        self.L = self.Phi @ self.M                   # python-control's dlqe gain
+        self.poles = np.linalg.eigvals(self.Phi - self.L @ self.C)
         self.S = S                                   # steady innovation covariance
         self.Pf = (np.eye(n) - self.M @ self.C) @ self.P
 
@@ -174,6 +179,38 @@ class KalmanDesign:
                 "poles_abs": np.abs(self.poles).tolist(),
                 "time_constants_s": [(-self.ts_s / math.log(abs(p))) if 0 < abs(p) < 1 else math.inf
                                      for p in self.poles]}
+
+
+def filter_dare(Phi, C, Qd, Rd, rtol: float = 1e-15, max_iter: int = 100) -> np.ndarray:
+    """A-priori steady covariance P of the discrete Kalman filter, the solution of
+    ``P = Phi P Phi' - Phi P C' (C P C' + R)^-1 C P Phi' + Qd`` (the DARE ``control.dlqe``
+    solves), by the structure-preserving doubling algorithm (Chu, Fan, Lin 2005) on its
+    dual ``X = A' X (I + G X)^-1 A + H`` with A = Phi', G = C' R^-1 C, H = Qd:
+
+        W = I + G_k H_k,  A_k+1 = A_k W^-1 A_k,  G_k+1 = G_k + A_k W^-1 G_k A_k',
+        H_k+1 = H_k + A_k' H_k W^-1 A_k,  H_k -> P.
+
+    Quadratic convergence when the filter is strictly stable; with poles on the unit circle
+    (a zero bias walk leaves a constant state) linear, halving the error each step."""
+    A = np.array(Phi, dtype=float).T
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    G = C.T @ np.linalg.solve(np.atleast_2d(np.asarray(Rd, dtype=float)), C)
+    H = np.array(Qd, dtype=float)
+    ident = np.eye(A.shape[0])
+    for _ in range(max_iter):
+        W = ident + G @ H
+        WA = np.linalg.solve(W, A)
+        WG = np.linalg.solve(W, G)
+        H_next = H + A.T @ H @ WA
+        G = G + A @ WG @ A.T
+        A = A @ WA
+        H_next = 0.5 * (H_next + H_next.T)
+        G = 0.5 * (G + G.T)
+        done = np.abs(H_next - H).max() <= rtol * np.abs(H_next).max()
+        H = H_next
+        if done:
+            return H
+    raise ValueError(f"the Kalman DARE did not converge in {max_iter} doubling steps")
 
 
 def van_loan_qd(A, G, Qc, ts_s: float) -> np.ndarray:
@@ -321,16 +358,18 @@ def startup_gains(d: KalmanDesign, P0, rtol: float = 1e-3, max_steps: int = 3000
     error down as 1/sqrt(n) in about a second.
     """
     P = np.array(P0, dtype=float)
-    n = P.shape[0]
     out: list[np.ndarray] = []
-    scale = np.abs(d.M).max()
+    # np.allclose(M, d.M, rtol, atol=rtol * max|d.M|) with the invariants out of the loop (it
+    # runs at every boot: a few hundred steps of tiny matrices)
+    tol = rtol * np.abs(d.M).max() + rtol * np.abs(d.M)
+    Phi, Phi_T, C, C_T, Qd, Rd, ident = d.Phi, d.Phi.T, d.C, d.C.T, d.Qd, d.Rd, np.eye(P.shape[0])
     for _ in range(max_steps):
-        P = d.Phi @ P @ d.Phi.T + d.Qd
-        M = P @ d.C.T @ np.linalg.inv(d.C @ P @ d.C.T + d.Rd)
-        if np.allclose(M, d.M, rtol=rtol, atol=rtol * scale):
+        P = Phi @ P @ Phi_T + Qd
+        M = P @ C_T @ np.linalg.inv(C @ P @ C_T + Rd)
+        if (np.abs(M - d.M) <= tol).all():
             break
         out.append(M)
-        P = (np.eye(n) - M @ d.C) @ P
+        P = (ident - M @ C) @ P
     out.append(d.M.copy())
     return out
 

@@ -1,7 +1,7 @@
 """Discrete steady-state Kalman estimator for the 400 Hz loop (seed 001 ch. V, extended).
 
 One call of :meth:`Estimator.update` per main-loop tick. Gains are designed once at
-construction (``design.py``: ``control.c2d`` + ``control.dlqe``, used in the filter form
+construction (``design.py``: c2d + dlqe in plain numpy, about 10 ms, used in the filter form
 ``M = P C' (C P C' + R)^-1``); the tick itself is plain float arithmetic (about 10 us).
 
 Per tick, in data-flow order:

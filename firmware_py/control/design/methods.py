@@ -26,6 +26,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
+from ..linearize import zoh
 from .models import LinearModel
 
 POLE_TOL = 0.01             # pole assignment: worst relative pole error accepted
@@ -276,11 +277,9 @@ def gramian_transfer(lin: LinearModel, x0, x1, T: float) -> GramianTransfer:
 
 # --------------------------------------------------------------------------- discrete
 def discretize(lin: LinearModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """(Phi, Gamma) of the zero-order-hold model at period dt."""
-    from scipy.linalg import expm
-    n, m = lin.B.shape
-    E = expm(np.block([[lin.A, lin.B], [np.zeros((m, n + m))]]) * dt)
-    return E[:n, :n], E[:n, n:]
+    """(Phi, Gamma) of the zero-order-hold model at period dt (numpy only: the boot's
+    stability check of a stored table runs it, and must not import scipy)."""
+    return zoh(lin.A, lin.B, dt)
 
 
 def dlqr(lin: LinearModel, dt: float, Q, R) -> Design:

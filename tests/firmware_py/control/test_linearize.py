@@ -54,3 +54,40 @@ def test_yawed_hover_model_rotates_the_position_rows():
     lin = hover_linearization(DEFAULT_MODEL, x_eq=x)
     np.testing.assert_allclose(lin.A[0, 6:9], [0, -1, 0], atol=1e-8)    # X' = -V facing east
     np.testing.assert_allclose(lin.A[1, 6:9], [1, 0, 0], atol=1e-8)
+
+
+def test_expm_matches_scipy_and_closed_forms():
+    from scipy.linalg import expm as scipy_expm
+    from firmware_py.control.linearize import expm
+    rng = np.random.default_rng(7)
+    for scale in (1e-6, 1e-2, 0.5, 3.0, 40.0):          # 40: several squarings
+        for n in (1, 2, 3, 6, 16):
+            M = rng.normal(size=(n, n)) * scale
+            ref = scipy_expm(M)                          # itself off by up to ~3e-12 at 40
+            assert np.abs(expm(M) - ref).max() <= 1e-10 * np.abs(ref).max(), (scale, n)
+    for t in (1e-3, 0.7, 25.0):                          # a rotation: [[cos, -sin], [sin, cos]]
+        R = expm([[0.0, -t], [t, 0.0]])
+        assert np.allclose(R, [[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]], rtol=0, atol=1e-13)
+    N = np.diag([1.0, 1.0], 1) * 0.3                     # nilpotent: the series ends at N^2 / 2
+    assert np.allclose(expm(N), np.eye(3) + N + N @ N / 2.0, rtol=0, atol=1e-15)
+    assert np.array_equal(expm(np.zeros((3, 3))), np.eye(3))
+    with pytest.raises(ValueError):
+        expm(np.ones((2, 3)))
+    with pytest.raises(ValueError):
+        expm([[np.nan]])
+
+
+def test_zoh_is_control_c2d_on_the_design_models():
+    from firmware_py.control.design.models import linearize
+    from firmware_py.control.linearize import zoh
+    for name, n in (("attitude6", 6), ("full12", 12), ("full12i", 16)):
+        lin = linearize(name, DEFAULT_MODEL, np.zeros(n))
+        for dt in (1 / 400, 1 / 200, 0.1):
+            Phi, Gam = zoh(lin.A, lin.B, dt)
+            ref = control.c2d(control.ss(lin.A, lin.B, np.eye(n), 0), dt, method="zoh")
+            assert np.allclose(Phi, ref.A, rtol=1e-13, atol=1e-15), (name, dt)
+            assert np.allclose(Gam, ref.B, rtol=1e-13, atol=1e-15 * np.abs(ref.B).max()), (name, dt)
+    with pytest.raises(ValueError):
+        zoh(np.zeros((2, 2)), np.zeros((3, 1)), 0.01)
+    with pytest.raises(ValueError):
+        zoh(np.zeros((2, 2)), np.zeros((2, 1)), 0.0)

@@ -1,4 +1,5 @@
-"""The gains are steady-state discrete Kalman gains: c2d models and control.dlqe (kalmd)."""
+"""The gains are steady-state discrete Kalman gains: c2d models and control.dlqe (kalmd),
+computed in plain numpy at boot and held here to python-control's own answers."""
 from __future__ import annotations
 
 import math
@@ -12,7 +13,7 @@ from scipy.linalg import expm
 from firmware_py.estimation import (Estimator, EstimatorConfig, attitude_model, design_estimator,
                                     pressure_altitude_m, seed_attitude_design, van_loan_qd)
 from firmware_py.estimation.design import (baro_height_noise_m, design_nav_baro, design_nav_gps,
-                                           mag_yaw_noise_rad)
+                                           filter_dare, mag_yaw_noise_rad)
 from firmware_py.model import DEFAULT_MODEL
 
 T = 1.0 / 400.0
@@ -44,6 +45,34 @@ def test_filter_form_gain_is_p_ct_over_innovation_covariance(est):
         # P solves the filter DARE: P = Phi (P - M C P) Phi' + Qd
         assert np.allclose(P, d.Phi @ (P - d.M @ C @ P) @ d.Phi.T + d.Qd, rtol=1e-8, atol=1e-14), d.name
         assert np.all(np.abs(d.poles) < 1.0), d.name
+
+
+@pytest.mark.parametrize("cfg, hz", [(EstimatorConfig(), 400.0), (EstimatorConfig(), 200.0),
+                                     (EstimatorConfig(accel_bias_walk_m_s2_sqrt_s=0.0,
+                                                      gyro_bias_walk_rad_s_sqrt_s=0.0), 400.0)])
+def test_every_channel_is_python_controls_c2d_and_dlqe(cfg, hz):
+    """The boot designs without scipy or python-control (zoh + filter_dare); the result is
+    theirs to round-off, also with zero bias walks (poles on the unit circle)."""
+    design = design_estimator(DEFAULT_MODEL, cfg, hz)
+    for d in [*design.channels(), seed_attitude_design(DEFAULT_MODEL)]:
+        n = d.A.shape[0]
+        sysd = control.c2d(control.ss(d.A, d.B, d.C, np.zeros((d.C.shape[0], d.B.shape[1]))), d.ts_s, "zoh")
+        assert np.allclose(d.Phi, sysd.A, rtol=1e-13, atol=1e-15), d.name
+        assert np.allclose(d.Gamma, sysd.B, rtol=1e-13, atol=1e-15 * np.abs(sysd.B).max()), d.name
+        L, P, E = control.dlqe(sysd.A, np.eye(n), d.C, d.Qd, d.Rd)
+        assert np.allclose(d.P, P, rtol=1e-10, atol=1e-12 * np.abs(P).max()), d.name
+        assert np.allclose(d.L, L, rtol=1e-10, atol=1e-12 * np.abs(L).max()), d.name
+        assert np.allclose(np.sort(np.abs(d.poles)), np.sort(np.abs(E)), rtol=1e-9), d.name
+
+
+def test_filter_dare_solves_the_dare_to_round_off():
+    d = design_nav_gps(EstimatorConfig(), T, 0.05, "nav")
+    P = filter_dare(d.Phi, d.C, d.Qd, d.Rd)
+    S = d.C @ P @ d.C.T + d.Rd
+    residual = d.Phi @ P @ d.Phi.T - d.Phi @ P @ d.C.T @ np.linalg.solve(S, d.C @ P @ d.Phi.T) + d.Qd - P
+    assert np.abs(residual).max() <= 1e-14 * np.abs(P).max()
+    assert np.array_equal(P, P.T)
+    assert np.array_equal(P, filter_dare(d.Phi, d.C, d.Qd, d.Rd))      # deterministic
 
 
 def test_tilt_gain_equals_dlqe_on_the_c2d_model(est):
