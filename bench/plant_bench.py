@@ -15,7 +15,7 @@ from sitl_plant.plant import InitialState, Plant  # noqa: E402
 from tests.conftest import free_udp_port  # noqa: E402
 from tests.e2e.fake_firmware import FakeFirmware  # noqa: E402
 
-TARGET_US = 40.0
+TARGET_US = 20.0     # what the in-process runner's 50x real time needs of the plant (issue 10)
 
 
 def plant_cost_us(substeps: int, integrator: str, periods: int = 8000) -> float:

@@ -17,7 +17,8 @@ _OCV = (3.30, 3.55, 3.68, 3.73, 3.77, 3.80, 3.84, 3.88, 3.94, 4.00, 4.08, 4.20)
 
 
 def cell_ocv_v(soc: float) -> float:
-    s = min(max(soc, 0.0), 1.0)
+    s = 0.0 if 0.0 > soc else soc                # min(max(soc, 0.0), 1.0) without the calls
+    s = 1.0 if 1.0 < s else s
     i = bisect_left(_SOC, s)
     if i == 0:
         return _OCV[0]
@@ -49,16 +50,17 @@ class LipoPack:
     @property
     def voltage_v(self) -> float:
         """Terminal voltage under the last current drawn."""
-        return max(self.open_circuit_v - self.current_a * self.r_ohm, 0.0)
+        v = self.open_circuit_v - self.current_a * self.r_ohm
+        return 0.0 if 0.0 > v else v          # max(v, 0.0) without the call
 
     @property
     def empty(self) -> bool:
-        return self.soc <= 0.0
+        return self._soc <= 0.0
 
     def draw(self, power_w: float, dt_s: float) -> None:
         """Draw electrical power for dt. Current solves P = (E - I R) I (lower root)."""
-        e, r = self.open_circuit_v, self.r_ohm
-        if power_w <= 0.0 or self.soc <= 0.0:
+        e, r, soc = self.open_circuit_v, self.r_ohm, self._soc
+        if power_w <= 0.0 or soc <= 0.0:
             i = 0.0
         elif r <= 0.0:
             i = power_w / e
@@ -67,5 +69,8 @@ class LipoPack:
             # past the pack's maximum power point: it delivers what it can
             i = (e - disc ** 0.5) / (2.0 * r) if disc > 0.0 else e / (2.0 * r)
         self.current_a = i
-        self.soc = max(self.soc - i * dt_s / self.capacity_c, 0.0)
+        soc -= i * dt_s / self.capacity_c
+        soc = 0.0 if 0.0 > soc else soc
+        self._soc = soc                                        # the setter, inlined
+        self.open_circuit_v = self.cells * cell_ocv_v(soc)
         self.consumed_mah += i * dt_s / 3.6

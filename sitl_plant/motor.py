@@ -34,7 +34,10 @@ def voltage_to_pwm_us(voltage_v: float) -> float:
 def pwm_us_to_voltage(pwm_us: float) -> float:
     """ESC side of eq. 6.62: pulse width -> control voltage in [1, 5] (1000 us reads as 1 V,
     which is below every motor's dead zone, so the motor is stopped)."""
-    p = min(max(pwm_us, PWM_MIN_US), PWM_MAX_US)
+    # min(max(pwm_us, PWM_MIN_US), PWM_MAX_US) without the calls (this runs 4 times a period)
+    p = PWM_MIN_US if PWM_MIN_US > pwm_us else pwm_us
+    if PWM_MAX_US < p:
+        p = PWM_MAX_US
     return (p - 750.0) / 250.0
 
 
@@ -66,7 +69,8 @@ class BenchFitMotor:
         f = (self.c * esc_v - self.v0) * self.g
         if f <= 0.0:
             return 0.0
-        f = min(f, self.max_thrust_n)
+        if self.max_thrust_n < f:
+            f = self.max_thrust_n
         if pack_v < self.fit_v:
             f *= (pack_v / self.fit_v) ** 2
         return f

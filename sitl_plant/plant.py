@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import attrgetter
 
 from . import airframes
 from .battery import LipoPack
@@ -18,10 +19,11 @@ from .environment import ground
 from .environment.atmosphere import GRAVITY_M_S2, density_kg_m3
 from .environment.wind import Wind
 from .frame import Mixer, get_frame
-from .integrators import get_integrator
+from .integrators import fuse, get_integrator
 from .motor import (BenchFitMotor, PropellerData, SquareLawMotor, electrical_power_w, lag_factor,
                     pwm_us_to_voltage)
-from .rigid_body import BodyInputs, RigidBody, euler_from_quat, quat_from_euler, rotate_body_to_ned, rotate_ned_to_body
+from .rigid_body import (BodyInputs, RigidBody, euler_from_quat, quat_from_euler, rates, rates_calm, rotate_body_to_ned,
+                         rotate_ned_to_body, still_air)
 from .sensors.baro import Barometer
 from quadsitl_common.geodesy import ned_to_geodetic
 
@@ -35,6 +37,9 @@ DEFAULT_HOME = (-15.7939, -47.8828, 1172.0)   # lat deg, lon deg, alt m AMSL (DE
 # HIL_SENSOR.fields_updated bits (MAVLink HIL_SENSOR_UPDATED_FLAGS)
 ACCEL_BITS, GYRO_BITS, MAG_BITS = 0b111, 0b111 << 3, 0b111 << 6
 BARO_BITS = (1 << 9) | (1 << 11) | (1 << 12)   # abs pressure, pressure alt, temperature
+
+
+_voltage_v = attrgetter("voltage_v")
 
 
 class PlantDiverged(RuntimeError):
@@ -101,7 +106,10 @@ class Plant:
         self.period_us = round(1e6 / sensor_rate_hz)
         self.substeps = int(substeps)
         self.h_s = self.period_us * 1e-6 / self.substeps
-        self.integrate = get_integrator(integrator)
+        self.period_s = self.period_us * 1e-6
+        get_integrator(integrator)                    # refuses an unknown name
+        # the integrator fused with the body's rates (integrators.fuse): in calm air, and in general
+        self._steps = (fuse(integrator, rates_calm, 3), fuse(integrator, rates, 3))
         self.home = tuple(home)
         self.g = GRAVITY_M_S2
         body, mot, prop_af, bat, sens = (af["body"], af["motors"], af["propeller"], af["battery"],
@@ -158,70 +166,102 @@ class Plant:
     def advance(self, pwm_us, armed: bool = True) -> None:
         """Hold the pulse widths over one sensor period and integrate to the next sample time."""
         t_s = self.time_us * 1e-6
-        self.wind.update(t_s, self.period_us * 1e-6, self.noise)
-        inp: BodyInputs = self.body.inputs
-        inp.wind_ned_m_s = self.wind.velocity_ned_m_s(t_s)
-        m = self.body.mass_kg
-        an, ae, ad = self.wind.disturbance_accel_ned_m_s2(t_s)
+        dt_s = self.period_s
+        body = self.body
+        inp: BodyInputs = body.inputs
+        inp.wind_ned_m_s, (an, ae, ad) = self.wind.advance(t_s, dt_s, self.noise)
+        m = body.mass_kg
         inp.disturbance_ned_n = (m * an, m * ae, m * ad)
-        self.pwm_us = [float(p) for p in pwm_us] if armed else [1000.0] * 4
+        self.pwm_us = pwm = list(map(float, pwm_us)) if armed else [1000.0] * 4
         packs = self.packs
-        thrust_cmd = []
-        for i, motor in enumerate(self.motors):
-            pack = packs[i % len(packs)]
-            thrust_cmd.append(0.0 if pack.empty else
-                              motor.thrust_n(pwm_us_to_voltage(self.pwm_us[i]), pack.voltage_v))
+        if len(packs) == 1:
+            pack = packs[0]
+            v0 = v1 = v2 = v3 = None if pack.empty else pack.voltage_v
+        else:
+            v0, v1, v2, v3 = [None if pack.empty else pack.voltage_v for pack in packs]
+        m0, m1, m2, m3 = self.motors
+        c0 = 0.0 if v0 is None else m0.thrust_n(pwm_us_to_voltage(pwm[0]), v0)
+        c1 = 0.0 if v1 is None else m1.thrust_n(pwm_us_to_voltage(pwm[1]), v1)
+        c2 = 0.0 if v2 is None else m2.thrust_n(pwm_us_to_voltage(pwm[2]), v2)
+        c3 = 0.0 if v3 is None else m3.thrust_n(pwm_us_to_voltage(pwm[3]), v3)
 
         lag = self.lag
         (ax0, ay0, az0, ah0, ik0), (ax1, ay1, az1, ah1, ik1), (ax2, ay2, az2, ah2, ik2), \
             (ax3, ay3, az3, ah3, ik3) = self._motor_coef
-        c0, c1, c2, c3 = thrust_cmd
         t0, t1, t2, t3 = self.thrust_n
         x = self.x
-        f = self.body.derivative
+        # what the rates read after the wrench (body.held_inputs), fixed over the period; the fused
+        # step for calm air holds to the bit unless fz is -0.0, i.e. every rotor stopped (is_calm:
+        # the frame's force is (0.0, 0.0, fz))
+        held_rest = body.held_inputs()[7:]
+        calm_step, full_step = self._steps
+        calm_air = still_air(held_rest)
+        constrain = ground.constrain
         h = self.h_s
         mg = m * self.g
         dist_d = inp.disturbance_ned_n[2]
         sqrt = math.sqrt
-        for k in range(self.substeps):
+        on_ground = self.on_ground
+        for _ in range(self.substeps):
             # rotor lag (exact over the sub-step), then the frame table's wrench (eq. 3.46) and
             # the rotors' angular momentum from their speed (eq. 3.40), unrolled: the hot path
             t0 += (c0 - t0) * lag
             t1 += (c1 - t1) * lag
             t2 += (c2 - t2) * lag
             t3 += (c3 - t3) * lag
+            w0, w1, w2, w3 = sqrt(t0 * ik0), sqrt(t1 * ik1), sqrt(t2 * ik2), sqrt(t3 * ik3)
             fz = -(t0 + t1 + t2 + t3)
-            mx = ax0 * t0 + ax1 * t1 + ax2 * t2 + ax3 * t3
-            my = ay0 * t0 + ay1 * t1 + ay2 * t2 + ay3 * t3
-            mz = az0 * t0 + az1 * t1 + az2 * t2 + az3 * t3
-            hz = (ah0 * sqrt(t0 * ik0) + ah1 * sqrt(t1 * ik1) + ah2 * sqrt(t2 * ik2)
-                  + ah3 * sqrt(t3 * ik3))
-            inp.force_frd_n = (0.0, 0.0, fz)
-            inp.torque_frd_nm = (mx, my, mz)
-            inp.rotor_momentum_z_nms = hz
-            x = self.integrate(f, t_s + k * h, x, h)
+            held = (0.0, 0.0, fz,
+                    ax0 * t0 + ax1 * t1 + ax2 * t2 + ax3 * t3,
+                    ay0 * t0 + ay1 * t1 + ay2 * t2 + ay3 * t3,
+                    az0 * t0 + az1 * t1 + az2 * t2 + az3 * t3,
+                    ah0 * w0 + ah1 * w1 + ah2 * w2 + ah3 * w3) + held_rest
+            x = (calm_step if calm_air and fz != 0.0 else full_step)(x, h, held)
             # keep |q| = 1 (eq. 3.38's gamma term does this too, slowly)
-            qn = 1.0 / math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-            x[6] *= qn; x[7] *= qn; x[8] *= qn; x[9] *= qn
+            q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
+            qn = 1.0 / sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+            q0 *= qn
+            q1 *= qn
+            q2 *= qn
+            q3 *= qn
+            x[6] = q0
+            x[7] = q1
+            x[8] = q2
+            x[9] = q3
             if x[2] >= 0.0:
-                r33 = x[6] * x[6] - x[7] * x[7] - x[8] * x[8] + x[9] * x[9]
-                self.on_ground = ground.constrain(x, lifting=(fz * r33 + dist_d + mg) < 0.0)
+                r33 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+                on_ground = constrain(x, lifting=(fz * r33 + dist_d + mg) < 0.0)
             else:
-                self.on_ground = False
+                on_ground = False
+        # the last sub-step's inputs stay with the body (truth's specific force reads them)
+        inp.force_frd_n = held[:3]
+        inp.torque_frd_nm = held[3:6]
+        inp.rotor_momentum_z_nms = held[6]
+        self.on_ground = on_ground
         if not math.isfinite(sum(x)):
             raise PlantDiverged(f"state became non-finite at t={self.time_us} us: {x}")
         self.thrust_n = [t0, t1, t2, t3]
         self.x = x
-        self._update_battery(self.period_us * 1e-6)
+        self._update_battery(dt_s, (w0, w1, w2, w3))
         self.time_us += self.period_us
 
-    def _update_battery(self, dt_s: float) -> None:
-        power = [0.0] * len(self.packs)
-        for i, t in enumerate(self.thrust_n):
-            w = math.sqrt(t * self._motor_coef[i][4])
-            power[i % len(self.packs)] += electrical_power_w(t, w, self.k_mf, self.efficiency)
-        power[0] += self.avionics_a * self.packs[0].open_circuit_v
-        for pack, p in zip(self.packs, power):
+    def _update_battery(self, dt_s: float, rotor_speeds_rad_s) -> None:
+        packs = self.packs
+        k_mf, efficiency = self.k_mf, self.efficiency
+        if len(packs) == 1:
+            t0, t1, t2, t3 = self.thrust_n
+            w0, w1, w2, w3 = rotor_speeds_rad_s
+            pack = packs[0]
+            # the sum of electrical_power_w over the motors, inlined: k_mf t w / efficiency
+            pack.draw(0.0 + k_mf * t0 * w0 / efficiency + k_mf * t1 * w1 / efficiency
+                      + k_mf * t2 * w2 / efficiency + k_mf * t3 * w3 / efficiency
+                      + self.avionics_a * pack.open_circuit_v, dt_s)
+            return
+        power = [0.0] * len(packs)
+        for i, (t, w) in enumerate(zip(self.thrust_n, rotor_speeds_rad_s)):
+            power[i % len(packs)] += electrical_power_w(t, w, k_mf, efficiency)
+        power[0] += self.avionics_a * packs[0].open_circuit_v
+        for pack, p in zip(packs, power):
             pack.draw(p, dt_s)
 
     # ------------------------------------------------------------------ outputs
@@ -235,26 +275,29 @@ class Plant:
             sf = self.body.specific_force_frd(x)
         return Truth(self.time_us, (x[0], x[1], x[2]), rotate_body_to_ned(q, vb), vb, q,
                      euler_from_quat(*q), (x[10], x[11], x[12]), sf, tuple(self.thrust_n),
-                     tuple(self.pwm_us), tuple(p.voltage_v for p in self.packs), self.on_ground)
+                     tuple(self.pwm_us), tuple(map(_voltage_v, self.packs)), self.on_ground)
 
     def sample(self) -> SensorSample:
         """Measure the current state. Call exactly once per sensor period (it advances noise)."""
         tr = self.truth()
-        dt_s = self.period_us * 1e-6
+        dt_s = self.period_s
+        time_us = self.time_us
         accel = self.accel.sample(tr.specific_force_frd_m_s2, dt_s)
         gyro = self.gyro.sample(tr.rates_frd_rad_s, dt_s)
         fields = ACCEL_BITS | GYRO_BITS
-        if self.time_us >= self._next_mag_us:
+        if time_us >= self._next_mag_us:
             self._next_mag_us += self.mag_period_us
             self._last_mag = self.mag.sample(tr.q_wxyz)
             fields |= MAG_BITS
-        if self.time_us >= self._next_baro_us:
+        if time_us >= self._next_baro_us:
             self._next_baro_us += self.baro_period_us
             self._last_baro = self.baro.sample(self.home[2] - tr.pos_ned_m[2])
             fields |= BARO_BITS
-        fix = self.gps.step(self.time_us * 1e-6, tr.pos_ned_m, tr.vel_ned_m_s)
+        t_s = time_us * 1e-6
+        gps = self.gps
+        fix = gps.step(t_s, tr.pos_ned_m, tr.vel_ned_m_s) if t_s + 1e-9 >= gps.next_due_s else None
         p_hpa, p_alt, temp_c = self._last_baro
-        return SensorSample(self.time_us, accel, gyro, self._last_mag, p_hpa, p_alt, temp_c,
+        return SensorSample(time_us, accel, gyro, self._last_mag, p_hpa, p_alt, temp_c,
                             fields, fix, tr)
 
     def batteries(self) -> list[BatteryReading]:

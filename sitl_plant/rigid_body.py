@@ -37,7 +37,15 @@ class BodyInputs:
     disturbance_ned_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
-def _applied_force_frd(inp: BodyInputs, kd: float, r11, r12, r13, r21, r22, r23, r31, r32, r33,
+def rotation_matrix(q0: float, q1: float, q2: float, q3: float) -> tuple[float, ...]:
+    """Body->NED rotation of q_wxyz, row by row (r11, r12, r13, r21, ..., r33)."""
+    s0, s1, s2, s3 = q0 * q0, q1 * q1, q2 * q2, q3 * q3
+    return (s0 + s1 - s2 - s3, 2.0 * (q1 * q2 - q0 * q3), 2.0 * (q1 * q3 + q0 * q2),
+            2.0 * (q1 * q2 + q0 * q3), s0 - s1 + s2 - s3, 2.0 * (q2 * q3 - q0 * q1),
+            2.0 * (q1 * q3 - q0 * q2), 2.0 * (q2 * q3 + q0 * q1), s0 - s1 - s2 + s3)
+
+
+def applied_force_frd(inp: BodyInputs, kd: float, r11, r12, r13, r21, r22, r23, r31, r32, r33,
                        u: float, v: float, w: float) -> tuple[float, float, float]:
     """Motor force + linear drag on the air-relative velocity + disturbance, body axes [N]."""
     wn, we, wd = inp.wind_ned_m_s
@@ -46,6 +54,107 @@ def _applied_force_frd(inp: BodyInputs, kd: float, r11, r12, r13, r21, r22, r23,
     return (fx - kd * (u - (r11 * wn + r21 * we + r31 * wd)) + r11 * dn + r21 * de + r31 * dd,
             fy - kd * (v - (r12 * wn + r22 * we + r32 * wd)) + r12 * dn + r22 * de + r32 * dd,
             fz - kd * (w - (r13 * wn + r23 * we + r33 * wd)) + r13 * dn + r23 * de + r33 * dd)
+
+
+# The rates of eq. 3.38 with drag, wind and gyroscopic torque. They read the ten states below
+# and the held inputs (``RigidBody.held_inputs``), never position or time. Written once, as plain
+# straight-line functions: ``RigidBody.derivative`` calls them, and integrators.fuse inlines
+# their bodies into each stage of a fused integrator step (the plant's hot path).
+RATE_STATES = ("u", "v", "w", "q0", "q1", "q2", "q3", "p", "q", "r")
+
+
+def rates(u, v, w, q0, q1, q2, q3, p, q, r,
+          fx0, fy0, fz0, mx, my, mz, hz, wn, we, wd, dn, de, dd, m, g, kd, ixx, iyy, izz, kzy, kxz, kyx):
+    """dx/dt (13 rates) at the ten states that feed back and the held inputs."""
+    # rotation body->NED
+    s0 = q0 * q0
+    s1 = q1 * q1
+    s2 = q2 * q2
+    s3 = q3 * q3
+    r11 = s0 + s1 - s2 - s3
+    r12 = 2.0 * (q1 * q2 - q0 * q3)
+    r13 = 2.0 * (q1 * q3 + q0 * q2)
+    r21 = 2.0 * (q1 * q2 + q0 * q3)
+    r22 = s0 - s1 + s2 - s3
+    r23 = 2.0 * (q2 * q3 - q0 * q1)
+    r31 = 2.0 * (q1 * q3 - q0 * q2)
+    r32 = 2.0 * (q2 * q3 + q0 * q1)
+    r33 = s0 - s1 - s2 + s3
+    # normalisation feedback (the gamma q term of eq. 3.38)
+    gam = 1.0 - (s0 + s1 + s2 + s3)
+    return (
+        r11 * u + r12 * v + r13 * w,
+        r21 * u + r22 * v + r23 * w,
+        r31 * u + r32 * v + r33 * w,
+        # motor force + disturbance + linear drag on the air-relative velocity
+        (fx0 + (r11 * dn + r21 * de + r31 * dd - kd * (u - (r11 * wn + r21 * we + r31 * wd)))) / m
+        + g * r31 - q * w + r * v,
+        (fy0 + (r12 * dn + r22 * de + r32 * dd - kd * (v - (r12 * wn + r22 * we + r32 * wd)))) / m
+        + g * r32 - r * u + p * w,
+        (fz0 + (r13 * dn + r23 * de + r33 * dd - kd * (w - (r13 * wn + r23 * we + r33 * wd)))) / m
+        + g * r33 - p * v + q * u,
+        0.5 * (-p * q1 - q * q2 - r * q3) + gam * q0,
+        0.5 * (p * q0 + r * q2 - q * q3) + gam * q1,
+        0.5 * (q * q0 - r * q1 + p * q3) + gam * q2,
+        0.5 * (r * q0 + q * q1 - p * q2) + gam * q3,
+        # Euler's equations plus rotor gyroscopic torque -omega x h (Cardoso 2016, eq. 3.26)
+        (mx - q * r * kzy - q * hz) / ixx,
+        (my - r * p * kxz + p * hz) / iyy,
+        (mz - p * q * kyx) / izz,
+    )
+
+
+def rates_calm(u, v, w, q0, q1, q2, q3, p, q, r,
+               fx0, fy0, fz0, mx, my, mz, hz, wn, we, wd, dn, de, dd, m, g, kd, ixx, iyy, izz, kzy, kxz, kyx):
+    """``rates`` in calm air without disturbance (``is_calm``), the zero terms not formed.
+
+    fx0 + (0 - kd (u - 0)) is fx0 - kd u to the last bit, zeros of either sign included, as long
+    as fx0 is not -0.0 (``is_calm`` leaves that case to ``rates``).
+    """
+    s0 = q0 * q0
+    s1 = q1 * q1
+    s2 = q2 * q2
+    s3 = q3 * q3
+    r11 = s0 + s1 - s2 - s3
+    r12 = 2.0 * (q1 * q2 - q0 * q3)
+    r13 = 2.0 * (q1 * q3 + q0 * q2)
+    r21 = 2.0 * (q1 * q2 + q0 * q3)
+    r22 = s0 - s1 + s2 - s3
+    r23 = 2.0 * (q2 * q3 - q0 * q1)
+    r31 = 2.0 * (q1 * q3 - q0 * q2)
+    r32 = 2.0 * (q2 * q3 + q0 * q1)
+    r33 = s0 - s1 - s2 + s3
+    gam = 1.0 - (s0 + s1 + s2 + s3)
+    return (
+        r11 * u + r12 * v + r13 * w,
+        r21 * u + r22 * v + r23 * w,
+        r31 * u + r32 * v + r33 * w,
+        (fx0 - kd * u) / m + g * r31 - q * w + r * v,
+        (fy0 - kd * v) / m + g * r32 - r * u + p * w,
+        (fz0 - kd * w) / m + g * r33 - p * v + q * u,
+        0.5 * (-p * q1 - q * q2 - r * q3) + gam * q0,
+        0.5 * (p * q0 + r * q2 - q * q3) + gam * q1,
+        0.5 * (q * q0 - r * q1 + p * q3) + gam * q2,
+        0.5 * (r * q0 + q * q1 - p * q2) + gam * q3,
+        (mx - q * r * kzy - q * hz) / ixx,
+        (my - r * p * kxz + p * hz) / iyy,
+        (mz - p * q * kyx) / izz,
+    )
+
+
+_ZERO3 = (0.0, 0.0, 0.0)
+_ZERO6 = _ZERO3 + _ZERO3
+
+
+def still_air(held_air: tuple) -> bool:
+    """No wind, no disturbance and finite drag: ``held_air`` is ``held_inputs()[7:]``."""
+    return held_air[:6] == _ZERO6 and math.isfinite(held_air[8])
+
+
+def is_calm(held: tuple) -> bool:
+    """Whether ``rates_calm`` gives ``rates``' bits for these held inputs: still air and no body
+    force component of -0.0."""
+    return still_air(held[7:]) and all(f != 0.0 or math.copysign(1.0, f) > 0.0 for f in held[:3])
 
 
 class RigidBody:
@@ -59,68 +168,30 @@ class RigidBody:
         self.g = gravity_m_s2
         self.inputs = BodyInputs()
 
-    def derivative(self, t: float, x) -> list[float]:
-        """dx/dt of the 13-state quaternion model (eq. 3.38 with drag, wind, gyroscopic torque)."""
-        _, _, _, u, v, w, q0, q1, q2, q3, p, q, r = x
+    def held_inputs(self) -> tuple:
+        """The inputs and constants ``rates`` reads after the states, in its argument order."""
         inp = self.inputs
-        m = self.mass_kg
-        # rotation body->NED
-        r11 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-        r12 = 2.0 * (q1 * q2 - q0 * q3)
-        r13 = 2.0 * (q1 * q3 + q0 * q2)
-        r21 = 2.0 * (q1 * q2 + q0 * q3)
-        r22 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-        r23 = 2.0 * (q2 * q3 - q0 * q1)
-        r31 = 2.0 * (q1 * q3 - q0 * q2)
-        r32 = 2.0 * (q2 * q3 + q0 * q1)
-        r33 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-        # _applied_force_frd inlined: this is the plant's hot path
-        wn, we, wd = inp.wind_ned_m_s
-        dn, de, dd = inp.disturbance_ned_n
-        kd = self.drag_n_s_m
-        fx, fy, fz = inp.force_frd_n
-        fx += r11 * dn + r21 * de + r31 * dd - kd * (u - (r11 * wn + r21 * we + r31 * wd))
-        fy += r12 * dn + r22 * de + r32 * dd - kd * (v - (r12 * wn + r22 * we + r32 * wd))
-        fz += r13 * dn + r23 * de + r33 * dd - kd * (w - (r13 * wn + r23 * we + r33 * wd))
-        g = self.g
-        mx, my, mz = inp.torque_frd_nm
-        hz = inp.rotor_momentum_z_nms
         ixx, iyy, izz = self.ixx, self.iyy, self.izz
-        # normalisation feedback (the gamma q term of eq. 3.38)
-        gam = 1.0 - (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        return [
-            r11 * u + r12 * v + r13 * w,
-            r21 * u + r22 * v + r23 * w,
-            r31 * u + r32 * v + r33 * w,
-            fx / m + g * r31 - q * w + r * v,
-            fy / m + g * r32 - r * u + p * w,
-            fz / m + g * r33 - p * v + q * u,
-            0.5 * (-p * q1 - q * q2 - r * q3) + gam * q0,
-            0.5 * (p * q0 + r * q2 - q * q3) + gam * q1,
-            0.5 * (q * q0 - r * q1 + p * q3) + gam * q2,
-            0.5 * (r * q0 + q * q1 - p * q2) + gam * q3,
-            # Euler's equations plus rotor gyroscopic torque -omega x h (Cardoso 2016, eq. 3.26)
-            (mx - q * r * (izz - iyy) - q * hz) / ixx,
-            (my - r * p * (ixx - izz) + p * hz) / iyy,
-            (mz - p * q * (iyy - ixx)) / izz,
-        ]
+        return (*inp.force_frd_n, *inp.torque_frd_nm, inp.rotor_momentum_z_nms, *inp.wind_ned_m_s,
+                *inp.disturbance_ned_n, self.mass_kg, self.g, self.drag_n_s_m, ixx, iyy, izz,
+                izz - iyy, ixx - izz, iyy - ixx)
+
+    def derivative(self, t: float, x) -> list[float]:
+        """dx/dt of the 13-state quaternion model, ``f(t, x)`` for the generic integrators."""
+        return list(rates(*x[3:], *self.held_inputs()))
 
     def specific_force_frd(self, x) -> tuple[float, float, float]:
         """Non-gravitational acceleration in body axes: what an ideal accelerometer reads."""
         _, _, _, u, v, w, q0, q1, q2, q3, _, _, _ = x
         inp = self.inputs
-        r11 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-        r12 = 2.0 * (q1 * q2 - q0 * q3)
-        r13 = 2.0 * (q1 * q3 + q0 * q2)
-        r21 = 2.0 * (q1 * q2 + q0 * q3)
-        r22 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-        r23 = 2.0 * (q2 * q3 - q0 * q1)
-        r31 = 2.0 * (q1 * q3 - q0 * q2)
-        r32 = 2.0 * (q2 * q3 + q0 * q1)
-        r33 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-        fx, fy, fz = _applied_force_frd(inp, self.drag_n_s_m, r11, r12, r13, r21, r22, r23,
-                                        r31, r32, r33, u, v, w)
-        m = self.mass_kg
+        fx, fy, fz = inp.force_frd_n
+        m, kd = self.mass_kg, self.drag_n_s_m
+        if (inp.wind_ned_m_s == _ZERO3 and inp.disturbance_ned_n == _ZERO3 and math.isfinite(kd)
+                and (fx != 0.0 or math.copysign(1.0, fx) > 0.0) and (fy != 0.0 or math.copysign(1.0, fy) > 0.0)
+                and (fz != 0.0 or math.copysign(1.0, fz) > 0.0)):
+            # calm air: the zero terms of applied_force_frd not formed (the same bits, as rates_calm)
+            return (fx - kd * u) / m, (fy - kd * v) / m, (fz - kd * w) / m
+        fx, fy, fz = applied_force_frd(inp, kd, *rotation_matrix(q0, q1, q2, q3), u, v, w)
         return fx / m, fy / m, fz / m
 
     def derivative_euler(self, t: float, x) -> list[float]:
@@ -134,7 +205,7 @@ class RigidBody:
         r11, r12, r13 = ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp
         r21, r22, r23 = ct * sp, cf * cp + sf * st * sp, st * cf * sp - sf * cp
         r31, r32, r33 = -st, sf * ct, ct * cf
-        fx, fy, fz = _applied_force_frd(inp, self.drag_n_s_m, r11, r12, r13, r21, r22, r23,
+        fx, fy, fz = applied_force_frd(inp, self.drag_n_s_m, r11, r12, r13, r21, r22, r23,
                                         r31, r32, r33, u, v, w)
         mx, my, mz = inp.torque_frd_nm
         hz = inp.rotor_momentum_z_nms
@@ -169,7 +240,9 @@ def quat_from_euler(phi: float, theta: float, psi: float) -> tuple[float, float,
 def euler_from_quat(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
     """q_wxyz -> Z-Y-X Euler angles (phi, theta, psi) [rad]."""
     phi = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
-    s = max(-1.0, min(1.0, 2 * (qw * qy - qz * qx)))
+    s = 2 * (qw * qy - qz * qx)
+    s = s if s < 1.0 else 1.0                      # max(-1.0, min(1.0, s)) without the calls
+    s = s if s > -1.0 else -1.0
     theta = math.asin(s)
     psi = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
     return phi, theta, psi
@@ -179,15 +252,17 @@ def rotate_body_to_ned(q_wxyz, vec_frd):
     """Rotate a body-frame vector into NED."""
     q0, q1, q2, q3 = q_wxyz
     x, y, z = vec_frd
-    return ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * x + 2 * (q1 * q2 - q0 * q3) * y + 2 * (q1 * q3 + q0 * q2) * z,
-            2 * (q1 * q2 + q0 * q3) * x + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * y + 2 * (q2 * q3 - q0 * q1) * z,
-            2 * (q1 * q3 - q0 * q2) * x + 2 * (q2 * q3 + q0 * q1) * y + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * z)
+    s0, s1, s2, s3 = q0 * q0, q1 * q1, q2 * q2, q3 * q3
+    return ((s0 + s1 - s2 - s3) * x + 2.0 * (q1 * q2 - q0 * q3) * y + 2.0 * (q1 * q3 + q0 * q2) * z,
+            2.0 * (q1 * q2 + q0 * q3) * x + (s0 - s1 + s2 - s3) * y + 2.0 * (q2 * q3 - q0 * q1) * z,
+            2.0 * (q1 * q3 - q0 * q2) * x + 2.0 * (q2 * q3 + q0 * q1) * y + (s0 - s1 - s2 + s3) * z)
 
 
 def rotate_ned_to_body(q_wxyz, vec_ned):
     """Rotate an NED vector into the body frame (transpose of ``rotate_body_to_ned``)."""
     q0, q1, q2, q3 = q_wxyz
     x, y, z = vec_ned
-    return ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * x + 2 * (q1 * q2 + q0 * q3) * y + 2 * (q1 * q3 - q0 * q2) * z,
-            2 * (q1 * q2 - q0 * q3) * x + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * y + 2 * (q2 * q3 + q0 * q1) * z,
-            2 * (q1 * q3 + q0 * q2) * x + 2 * (q2 * q3 - q0 * q1) * y + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * z)
+    s0, s1, s2, s3 = q0 * q0, q1 * q1, q2 * q2, q3 * q3
+    return ((s0 + s1 - s2 - s3) * x + 2.0 * (q1 * q2 + q0 * q3) * y + 2.0 * (q1 * q3 - q0 * q2) * z,
+            2.0 * (q1 * q2 - q0 * q3) * x + (s0 - s1 + s2 - s3) * y + 2.0 * (q2 * q3 + q0 * q1) * z,
+            2.0 * (q1 * q3 + q0 * q2) * x + 2.0 * (q2 * q3 - q0 * q1) * y + (s0 - s1 - s2 + s3) * z)

@@ -38,6 +38,9 @@ def parse_steps(text: str, what: str) -> list[Step]:
     return sorted(steps, key=lambda s: s.time_s)
 
 
+_NONE = (0.0, 0.0, 0.0)       # _sum_until of no steps
+
+
 def _sum_until(steps: list[Step], t: float) -> tuple[float, float, float]:
     n = e = d = 0.0
     for s in steps:
@@ -65,11 +68,18 @@ class Wind:
             for i in range(3):
                 g[i] = a * g[i] + b * noise.gauss()
 
+    def advance(self, t_s: float, dt_s: float, noise):
+        """``update``, then (``velocity_ned_m_s``, ``disturbance_accel_ned_m_s2``) at t: the
+        plant's one call per period."""
+        if self.turbulence_sigma_m_s > 0.0:
+            self.update(t_s, dt_s, noise)
+        return self.velocity_ned_m_s(t_s), self.disturbance_accel_ned_m_s2(t_s)
+
     def velocity_ned_m_s(self, t_s: float) -> tuple[float, float, float]:
-        sn, se, sd = _sum_until(self.steps, t_s)
+        sn, se, sd = _sum_until(self.steps, t_s) if self.steps else _NONE
         cn, ce, cd = self.constant_ned_m_s
         gn, ge, gd = self._gust
         return cn + sn + gn, ce + se + ge, cd + sd + gd
 
     def disturbance_accel_ned_m_s2(self, t_s: float) -> tuple[float, float, float]:
-        return _sum_until(self.disturbance_steps, t_s)
+        return _sum_until(self.disturbance_steps, t_s) if self.disturbance_steps else _NONE

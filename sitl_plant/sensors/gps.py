@@ -33,9 +33,11 @@ class Gps:
         self._noise = noise
         self._pending: deque[tuple[float, GpsFix]] = deque()
         self._next_measure_s = 0.0
+        self.next_due_s = 0.0      # earliest time step() has anything to do (a measurement or a delivery)
 
     def step(self, t_s: float, pos_ned_m, vel_ned_m_s) -> GpsFix | None:
-        """Call once per sensor period; returns the fix delivered now, if any."""
+        """Call once per sensor period (or only once ``t_s + 1e-9 >= next_due_s``: before, it
+        does nothing); returns the fix delivered now, if any."""
         if t_s + 1e-9 >= self._next_measure_s:
             self._next_measure_s += self.period_s
             g = self._noise.gauss
@@ -45,9 +47,10 @@ class Gps:
             vel = (vel_ned_m_s[0] + w * g(), vel_ned_m_s[1] + w * g(), vel_ned_m_s[2] + w * g())
             self._pending.append((t_s + self.latency_s,
                                   GpsFix(t_s, lat, lon, alt, vel, max(h, 0.01), max(v, 0.01))))
+        fix = None
         if self._pending and self._pending[0][0] <= t_s + 1e-9:
             fix = self._pending.popleft()[1]
             while self._pending and self._pending[0][0] <= t_s + 1e-9:
                 fix = self._pending.popleft()[1]   # only the newest is worth sending
-            return fix
-        return None
+        self.next_due_s = min(self._next_measure_s, self._pending[0][0]) if self._pending else self._next_measure_s
+        return fix

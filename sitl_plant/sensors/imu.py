@@ -14,12 +14,21 @@ class ImuAxis3:
         self._noise = noise
 
     def sample(self, truth, dt_s: float) -> tuple[float, float, float]:
-        g = self._noise.gauss
         b = self.bias
-        if self.bias_walk > 0.0:
-            s = self.bias_walk * math.sqrt(dt_s)
+        n, walk = self.noise_std, self.bias_walk
+        if walk > 0.0 and n > 0.0:
+            # the usual case, every period: the six deviates in one draw, in the order of the
+            # general case below (bias walk x, y, z, then white noise x, y, z)
+            w0, w1, w2, e0, e1, e2 = self._noise.normals(6)
+            s = walk * math.sqrt(dt_s)
+            b0 = b[0] = b[0] + s * w0
+            b1 = b[1] = b[1] + s * w1
+            b2 = b[2] = b[2] + s * w2
+            return truth[0] + b0 + n * e0, truth[1] + b1 + n * e1, truth[2] + b2 + n * e2
+        g = self._noise.gauss
+        if walk > 0.0:
+            s = walk * math.sqrt(dt_s)
             b[0] += s * g(); b[1] += s * g(); b[2] += s * g()
-        n = self.noise_std
         if n > 0.0:
             return (truth[0] + b[0] + n * g(), truth[1] + b[1] + n * g(), truth[2] + b[2] + n * g())
         return (truth[0] + b[0], truth[1] + b[1], truth[2] + b[2])

@@ -24,3 +24,12 @@ class NoiseSource:
             i = 0
         self._i = i + 1
         return self._buf[i]
+
+    def normals(self, k: int) -> list[float]:
+        """The next ``k`` deviates, the ones ``k`` calls of ``gauss`` would give."""
+        i = self._i
+        j = i + k
+        if j <= len(self._buf):
+            self._i = j
+            return self._buf[i:j]
+        return [self.gauss() for _ in range(k)]

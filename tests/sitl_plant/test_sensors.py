@@ -98,3 +98,26 @@ def test_gps_latency_shows_in_a_moving_vehicle():
         p.advance([1650] * 4)
         if s.gps is not None and s.time_us > 1_000_000:
             assert s.gps.alt_m < p.home[2] - s.truth.pos_ned_m[2]   # reports where it was
+
+
+def test_a_block_of_normals_is_the_same_deviates_one_at_a_time():
+    from sitl_plant.sensors.noise import NoiseSource
+    one, block = NoiseSource(4), NoiseSource(4)
+    singles = [one.gauss() for _ in range(3 * 8192 + 5)]
+    got = []
+    while len(got) < len(singles):           # straddles the block refills too
+        got += block.normals(7) if len(singles) - len(got) >= 7 else [block.gauss()]
+    assert got == singles
+
+
+def test_gps_called_only_when_due_gives_the_fixes_of_every_period():
+    from sitl_plant.sensors.gps import Gps
+    from sitl_plant.sensors.noise import NoiseSource
+    every = Gps(10.0, 0.1, 0.05, 0.1, 0.05, (-15.7939, -47.8828, 1172.0), NoiseSource(2))
+    gated = Gps(10.0, 0.1, 0.05, 0.1, 0.05, (-15.7939, -47.8828, 1172.0), NoiseSource(2))
+    for k in range(2000):
+        t = k * 0.0025
+        pos, vel = (0.01 * k, -0.02 * k, -3.0), (4.0, -8.0, 0.0)
+        want = every.step(t, pos, vel)
+        got = gated.step(t, pos, vel) if t + 1e-9 >= gated.next_due_s else None
+        assert got == want
