@@ -32,10 +32,11 @@ class Plan:
 
 
 class GramianPlanner:
-    """The matrices of one Gramian entry at the loop period (scipy, at build time)."""
+    """The matrices of one Gramian entry at the loop period (at build time, without scipy: arming
+    stays quick)."""
 
     def __init__(self, entry: GainEntry, model: VehicleModel, *, dt_s: float, horizon_s: float):
-        from scipy.linalg import expm
+        from .linearize import expm
         from .design.methods import controllability_gramian, discretize
         from .design.models import linearize
         lin = linearize(entry.model, model, entry.x_eq, entry.u_eq)
