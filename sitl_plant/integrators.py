@@ -12,10 +12,10 @@ gives the same bits (tests/sitl_plant/test_integrators.py holds them equal).
 from __future__ import annotations
 
 import ast
-import copy
 import functools
 import inspect
 import linecache
+import re
 import textwrap
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -108,21 +108,28 @@ def fuse(name: str, rates: Callable[..., tuple], n_fixed: int) -> FusedStep:
     states, held = params[:n - n_fixed], params[n - n_fixed:]
     local = {t.id for a in assigns for t in a.targets if isinstance(t, ast.Name)}
     reserved = {"x", "h", "held", *(line.split("=")[0].strip() for line in scheme.setup.splitlines())}
-    if any(name.startswith("_") or name in reserved for name in (*params, *local)):
-        raise ValueError(f"{rates.__name__}: names starting with '_' and {sorted(reserved)} "
-                         "are the generated code's")
+    if any(name.startswith("_") or "__" in name or name in reserved for name in (*params, *local)):
+        raise ValueError(f"{rates.__name__}: names starting with '_' or holding '__', and "
+                         f"{sorted(reserved)}, are the generated code's")
+
+    # the body as text once, every name marked ``__N_<name>__``; each stage substitutes its own
+    class Mark(ast.NodeTransformer):
+        def visit_Name(self, node):
+            return ast.copy_location(ast.Name(f"__N_{node.id}__", node.ctx), node)
+    fn = Mark().visit(fn)
+    assign_text = [ast.unparse(a) for a in assigns]
+    rate_text = [ast.unparse(elt) for elt in ret.value.elts]
+    marked = re.compile(r"__N_(\w+?)__")
 
     def inline(j: int, at: list[str]) -> list[str]:
         """Stage j: the rates at the points ``at`` (one name per state that feeds back)."""
         rename = {**dict(zip(states, at)), **{name: f"_v_{name}" for name in local}}
 
-        class Rename(ast.NodeTransformer):
-            def visit_Name(self, node):
-                return ast.copy_location(ast.Name(rename.get(node.id, node.id), node.ctx), node)
-        lines = [ast.unparse(Rename().visit(copy.deepcopy(a))) for a in assigns]
-        for i, elt in enumerate(Rename().visit(copy.deepcopy(ret.value)).elts):
-            expr = ast.unparse(elt)
-            lines.append(f"_k{j}_{i} = h * ({expr})" if scheme.k_is_h_f else f"_k{j}_{i} = {expr}")
+        def sub(text: str) -> str:
+            return marked.sub(lambda m: rename.get(m[1], m[1]), text)
+        lines = [sub(a) for a in assign_text]
+        for i, expr in enumerate(rate_text):
+            lines.append(f"_k{j}_{i} = h * ({sub(expr)})" if scheme.k_is_h_f else f"_k{j}_{i} = {sub(expr)}")
         return lines
 
     def per_state(template: str, i: int, n_stages: int) -> str:

@@ -56,11 +56,10 @@ def applied_force_frd(inp: BodyInputs, kd: float, r11, r12, r13, r21, r22, r23, 
             fz - kd * (w - (r13 * wn + r23 * we + r33 * wd)) + r13 * dn + r23 * de + r33 * dd)
 
 
-# The rates of eq. 3.38 with drag, wind and gyroscopic torque. They read the ten states below
-# and the held inputs (``RigidBody.held_inputs``), never position or time. Written once, as plain
+# The rates of eq. 3.38 with drag, wind and gyroscopic torque. They read the ten states u..r and
+# the held inputs (``RigidBody.held_inputs``), never position or time. Written once, as plain
 # straight-line functions: ``RigidBody.derivative`` calls them, and integrators.fuse inlines
 # their bodies into each stage of a fused integrator step (the plant's hot path).
-RATE_STATES = ("u", "v", "w", "q0", "q1", "q2", "q3", "p", "q", "r")
 
 
 def rates(u, v, w, q0, q1, q2, q3, p, q, r,
@@ -151,10 +150,17 @@ def still_air(held_air: tuple) -> bool:
     return held_air[:6] == _ZERO6 and math.isfinite(held_air[8])
 
 
+def no_minus_zero(values) -> bool:
+    for v in values:
+        if v == 0.0 and math.copysign(1.0, v) < 0.0:
+            return False
+    return True
+
+
 def is_calm(held: tuple) -> bool:
     """Whether ``rates_calm`` gives ``rates``' bits for these held inputs: still air and no body
     force component of -0.0."""
-    return still_air(held[7:]) and all(f != 0.0 or math.copysign(1.0, f) > 0.0 for f in held[:3])
+    return still_air(held[7:]) and no_minus_zero(held[:3])
 
 
 class RigidBody:
@@ -187,9 +193,8 @@ class RigidBody:
         fx, fy, fz = inp.force_frd_n
         m, kd = self.mass_kg, self.drag_n_s_m
         if (inp.wind_ned_m_s == _ZERO3 and inp.disturbance_ned_n == _ZERO3 and math.isfinite(kd)
-                and (fx != 0.0 or math.copysign(1.0, fx) > 0.0) and (fy != 0.0 or math.copysign(1.0, fy) > 0.0)
-                and (fz != 0.0 or math.copysign(1.0, fz) > 0.0)):
-            # calm air: the zero terms of applied_force_frd not formed (the same bits, as rates_calm)
+                and no_minus_zero(inp.force_frd_n)):
+            # calm air (is_calm): the zero terms of applied_force_frd not formed, the same bits
             return (fx - kd * u) / m, (fy - kd * v) / m, (fz - kd * w) / m
         fx, fy, fz = applied_force_frd(inp, kd, *rotation_matrix(q0, q1, q2, q3), u, v, w)
         return fx / m, fy / m, fz / m
