@@ -17,8 +17,12 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --no-deps mavproxy pyserial
 	touch $(STAMP)
 
+# two workers: most of the e2e time is waiting on vehicles paced to the wall clock, so two
+# run in the time of one (tests/e2e/sitl_run.py gives each worker its own instance numbers)
+TEST_WORKERS ?= 2
+
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist worksteal
 
 demo: $(STAMP)
 	$(PY) -m gcs_tools demo

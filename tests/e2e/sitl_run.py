@@ -9,15 +9,41 @@ from pathlib import Path
 from gcs_tools import sitl
 from tests.conftest import free_udp_port
 
-# every test gets its own instance number, so the firmware's fixed local ports never clash
-_instances = itertools.count(random.Random(os.getpid()).randrange(20, 120))
+# every test gets its own instance number, so the firmware's fixed local ports (18570 + i,
+# 14580 + i) never clash: one block of instances per pytest-xdist worker, and a start that
+# differs per process so two test runs side by side rarely meet
+_BLOCK = 45
+_counter = itertools.count(random.Random(os.getpid()).randrange(_BLOCK))
+
+
+def worker_index() -> int:
+    """This pytest-xdist worker's number (gw0 -> 0); 0 without xdist."""
+    w = os.environ.get("PYTEST_XDIST_WORKER", "")
+    return int(w[2:]) if w.startswith("gw") and w[2:].isdigit() else 0
+
+
+def next_instance(n: int = 1) -> int:
+    """The first of n consecutive instance numbers for this test (10..189: 190+ are fixed ones)."""
+    base = 10 + _BLOCK * (worker_index() % 4)
+    while True:
+        k = next(_counter) % _BLOCK
+        if k + n <= _BLOCK:
+            for _ in range(n - 1):
+                next(_counter)
+            return base + k
+
+
+def pin_cpu() -> int:
+    """The CPU this worker's vehicles share (worker k on CPU k): workers do not crowd one CPU."""
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [0]
+    return cpus[worker_index() % len(cpus)]
 
 
 class Sitl:
     def __init__(self, tmp_path: Path, *, plant_args=(), firmware_args=(), speed="max", seed=1,
                  eeprom: Path | None = None):
         self.tmp = tmp_path
-        self.instance = next(_instances) % 190
+        self.instance = next_instance()
         self.sim_port, self.gcs_port, self.api_port = free_udp_port(), free_udp_port(), free_udp_port()
         self.truth_path = tmp_path / f"truth-{self.instance}.npz"
         self.plant_log = open(tmp_path / f"plant-{self.instance}.log", "w")
@@ -27,7 +53,7 @@ class Sitl:
         self.procs = sitl.start(self.instance, speed=speed, seed=seed,
                                 plant_args=["--truth-log", str(self.truth_path), *plant_args],
                                 firmware_args=fw_args, workdir=tmp_path, sim_port=self.sim_port,
-                                gcs_port=self.gcs_port, api_port=self.api_port,
+                                gcs_port=self.gcs_port, api_port=self.api_port, pin_cpu=pin_cpu(),
                                 stdout=self.plant_log, stderr=self.plant_log)
 
     def stop(self):
@@ -77,7 +103,7 @@ class InProcessSitl:
         import threading
         from gcs_tools.inprocess import InProcessVehicle
         self.tmp = tmp_path
-        self.instance = next(_instances) % 190
+        self.instance = next_instance()
         self.sim_port, self.gcs_port, self.api_port = None, free_udp_port(), free_udp_port()
         self.truth_path = tmp_path / f"truth-{self.instance}.npz"
         self._log = open(tmp_path / f"plant-{self.instance}.log", "w")

@@ -15,6 +15,7 @@ from gcs_tools import mission_client
 from gcs_tools.link import Link, M
 from gcs_tools.mission_files import Mission, make_item, read_mission
 from quadsitl_common.geodesy import geodetic_to_ned, ned_to_geodetic
+from tests.e2e.sitl_run import next_instance
 
 HOME = (-15.7939, -47.8828, 1172.0)
 ROOT = Path(__file__).resolve().parents[2]
@@ -26,8 +27,8 @@ def quadsitl(*args, cwd, timeout=600):
                           timeout=timeout, env=env)
 
 
-def instance() -> int:
-    return random.Random(os.getpid() ^ time.monotonic_ns()).randrange(120, 180)
+def instance(n: int = 1) -> int:
+    return next_instance(n)
 
 
 def free_port_run(n: int) -> int:
@@ -134,7 +135,7 @@ def test_fly_with_a_forced_link_loss_exits_nonzero_saying_failsafe(tmp_path):
 
 def test_three_vehicles_from_one_launcher_each_fly_their_own_upload_with_ismc(tmp_path):
     gcs_base = free_port_run(3)
-    inst = instance()
+    inst = instance(3)
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(ROOT))
     launcher = subprocess.Popen([sys.executable, "-m", "gcs_tools", "sitl", "--count", "3", "--speed", "max",
                                  "--wipe", "--workdir", str(tmp_path), "--instance", str(inst),
