@@ -60,8 +60,10 @@ class Scheduler:
             self._divisors.append(round(div))
             self.stats[t.name] = TaskStats()
         # stable order: fast tasks in table order first, then by priority
-        self._order = sorted(range(len(self.tasks)),
-                             key=lambda i: (self._divisors[i] != 1, self.tasks[i].priority, i))
+        order = sorted(range(len(self.tasks)),
+                       key=lambda i: (self._divisors[i] != 1, self.tasks[i].priority, i))
+        # (divisor, task, stats) in that order, so a tick looks nothing up
+        self._rows = [(self._divisors[i], self.tasks[i], self.stats[self.tasks[i].name]) for i in order]
         self._period_us = 1e6 / self.loop_rate_hz
 
     def tick(self) -> None:
@@ -69,15 +71,13 @@ class Scheduler:
         n = self.tick_count
         timer = self.timer
         busy = 0
-        for i in self._order:
-            if n % self._divisors[i]:
+        for div, task, st in self._rows:
+            if n % div:
                 continue
-            task = self.tasks[i]
             t0 = timer()
             task.fn()
             dt = timer() - t0
             busy += dt
-            st = self.stats[task.name]
             st.runs += 1
             st.total_us += dt
             if dt > st.max_us:

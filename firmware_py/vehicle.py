@@ -1,8 +1,9 @@
 """The vehicle: the task table and the data flow between modules. No I/O of its own.
 
     sensors -> estimator -> commander (reference) -> controller -> pwm out     every tick
-    gcs services (receive, streams)                                            every tick
-    battery monitor 10 Hz, parameter persistence 1 Hz
+    gcs services (receive every tick; each stream when it is due)              every tick
+    navigator (mission items, RTL, landing, failsafes) 50 Hz, battery monitor 10 Hz,
+    parameter persistence 1 Hz
 
 Everything it touches in the world goes through the Hal.
 """
@@ -23,6 +24,14 @@ MAV_SEVERITY = {"emergency": 0, "alert": 1, "critical": 2, "error": 3, "warning"
 SENSOR_GYRO, SENSOR_ACCEL, SENSOR_MAG, SENSOR_BARO = 1, 2, 4, 8
 SENSOR_GPS, SENSOR_MOTORS, SENSOR_AHRS, SENSOR_BATTERY = 32, 1 << 15, 1 << 21, 1 << 25
 SENSOR_STALE_US = 500_000
+NAVIGATOR_MAX_HZ = 50
+
+
+def navigator_rate_hz(loop_rate_hz: int) -> int:
+    """The navigator's decisions (waypoint reached? link silent too long?) need tens of Hz, not
+    the loop rate: 50 Hz, or the fastest slower rate that divides the loop rate (a task table
+    rate must, and SCHED_LOOP_RATE need not be a multiple of 50)."""
+    return next(r for r in range(min(NAVIGATOR_MAX_HZ, int(loop_rate_hz)), 0, -1) if loop_rate_hz % r == 0)
 
 
 @dataclass
@@ -49,6 +58,7 @@ class Vehicle:
         self.commander = commander
         self.log = log
         self.frame: SensorFrame | None = None
+        self.last_gps = None            # the newest GpsSample (GPS_RAW_INT), None before the first
         self.estimate: StateEstimate | None = None
         self.reference = None
         self.out = Outputs()
@@ -63,6 +73,7 @@ class Vehicle:
             Task(self.run_controller, loop_rate_hz, 400, name="controller"),
             Task(self.run_pwm_out, loop_rate_hz, 300, name="pwm_out"),
             Task(self.run_gcs, loop_rate_hz, 600, priority=1, name="gcs"),
+            Task(self.run_navigator, navigator_rate_hz(loop_rate_hz), 300, priority=1, name="navigator"),
             Task(self.run_battery_monitor, 10, 100, priority=2, name="battery"),
             Task(self.run_param_save, 1, 20_000, priority=3, name="param_save"),
             *extra_tasks,
@@ -71,9 +82,14 @@ class Vehicle:
     # ------------------------------------------------------------------ fast tasks
     def tick(self, frame: SensorFrame) -> None:
         self.frame = frame
-        for name in ("mag", "baro", "gps"):
-            if getattr(frame, name) is not None:
-                self._last_seen_us[name] = frame.imu.time_us
+        now, seen = frame.imu.time_us, self._last_seen_us
+        if frame.mag is not None:
+            seen["mag"] = now
+        if frame.baro is not None:
+            seen["baro"] = now
+        if frame.gps is not None:
+            seen["gps"] = now
+            self.last_gps = frame.gps
         self.scheduler.tick()
 
     def run_estimator(self) -> None:
@@ -81,6 +97,11 @@ class Vehicle:
 
     def run_commander(self) -> None:
         self.reference = self.commander.update(self.estimate)
+
+    def run_navigator(self) -> None:
+        """After the tick's outputs: what it decides (a new target, a landing) the reference
+        follows from the next tick."""
+        self.commander.navigate(self.estimate)
 
     def run_controller(self) -> None:
         armed = self.commander.armed

@@ -4,20 +4,23 @@ probe for (PING, TIMESYNC).
 
 One ``handle_<message>`` method per message, as in PX4's mavlink_receiver, and one
 ``_cmd_<name>`` per MAV_CMD. The services know the vehicle only through a small view
-(``vehicle.Vehicle``: estimate, batteries(), pwm_us(), load(), sensor_health_bits(),
-geodetic(), home_altitude_amsl()) and the commander; they never touch sockets (the HAL
-links do) or the clock directly. Commander methods are looked up when a command arrives,
+(``vehicle.Vehicle``: estimate, reference, last_gps, batteries(), pwm_us(), load(),
+sensor_health_bits(), geodetic(), home_altitude_amsl()) and the commander; they never touch
+sockets (the HAL links do) or the clock directly. Commander methods are looked up when a command arrives,
 so a commander without (say) ``rtl`` answers that command UNSUPPORTED instead of crashing.
 
 Streams are per link (``LinkState.intervals_us``), changed by MAV_CMD_SET_MESSAGE_INTERVAL
 (interval -1 disables, 0 restores the default) and read by MAV_CMD_GET_MESSAGE_INTERVAL.
 Any streamable message can also be asked for once with MAV_CMD_REQUEST_MESSAGE.
+`update` runs every tick (a request is answered on the tick it arrives); what it sends runs
+at its own rate, each stream when it is due.
 """
 from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass, field
+from collections import deque
+from dataclasses import dataclass
 from typing import Callable
 
 from quadsitl_common.geodesy import ned_to_geodetic
@@ -118,13 +121,47 @@ class Command:
     frame: int | None = None        # None: COMMAND_LONG (PX4 takes global coordinates as AMSL)
 
 
-@dataclass
 class LinkState:
-    link: object
-    mav: mavlink.MAVLink
-    next_due_us: dict[str, int] = field(default_factory=dict)
-    intervals_us: dict[str, int] = field(default_factory=dict)
-    last_gcs_heartbeat_us: int | None = None
+    """One GCS link: the HAL link, its MAVLink codec and its telemetry streams.
+
+    ``intervals_us`` maps a stream's message name to its interval (-1: off), ``next_due_us`` to
+    the firmware time it is due next. ``next_stream_us`` is the earliest of those due times, so
+    a tick with no stream due costs one comparison (most ticks: the fastest default stream is
+    20 Hz, the loop 400 Hz). Replacing either map, or `set_interval`, makes it due at once."""
+
+    def __init__(self, link, mav: mavlink.MAVLink, intervals_us: dict[str, int] | None = None):
+        self.link, self.mav = link, mav
+        self.last_gcs_heartbeat_us: int | None = None
+        self._intervals_us: dict[str, int] = dict(intervals_us or {})
+        self._next_due_us: dict[str, int] = {}
+        self.next_stream_us = 0
+
+    @property
+    def intervals_us(self) -> dict[str, int]:
+        return self._intervals_us
+
+    @intervals_us.setter
+    def intervals_us(self, intervals: dict[str, int]) -> None:
+        self._intervals_us, self.next_stream_us = intervals, 0
+
+    @property
+    def next_due_us(self) -> dict[str, int]:
+        return self._next_due_us
+
+    @next_due_us.setter
+    def next_due_us(self, due: dict[str, int]) -> None:
+        self._next_due_us, self.next_stream_us = due, 0
+
+    def set_interval(self, name: str, interval_us: int | None, *, now: bool = False) -> None:
+        """Stream `name` every `interval_us` (-1: off; None: not a stream on this link), the
+        next one at once when `now`, else on its old schedule."""
+        if interval_us is None:
+            self._intervals_us.pop(name, None)
+        else:
+            self._intervals_us[name] = interval_us
+        if now:
+            self._next_due_us[name] = 0
+        self.next_stream_us = 0
 
 
 def quaternion_wxyz(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
@@ -145,19 +182,16 @@ class GcsServices:
         self.commander = commander
         self.view = view                        # VehicleView: estimate, pwm, batteries, load, health
         self.clock = clock
-        self.links = [LinkState(l, new_codec(system_id, component_id)) for l in links]
-        for ls in self.links:
-            ls.intervals_us = self.default_intervals()
+        self.links = [LinkState(l, new_codec(system_id, component_id), self.default_intervals()) for l in links]
         self.bad: dict[str, int] = {}
         self.reboot_requested = False           # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: __main__ restarts
         self._statustext: list[tuple[int, str]] = []
-        self._param_queue: list[tuple[LinkState, int]] = []
+        self._param_queue: deque[tuple[LinkState, int]] = deque()     # (link, index) still to send
         # per (link, sender): the last command run, as (key, time_us, MAV_RESULT)
         self._recent: dict[tuple, tuple[tuple, int, int]] = {}
         self._home_sent: tuple | None = None
         self._next_home_us = 0
         self._next_home_check_us = 0
-        self._last_gps = None
         self._after_ack: list[Callable[[], None]] = []      # sends that follow the COMMAND_ACK
         self._photo_seq = 0
         self._text_id = 0                   # STATUSTEXT.id of the last chunked text
@@ -233,8 +267,10 @@ class GcsServices:
 
     # ------------------------------------------------------------------ every tick
     def update(self) -> None:
+        """Receive and answer (a client waits on every request), then send what is due: queued
+        texts and parameters, mission retries, HOME_POSITION and the streams. Each part costs a
+        comparison or two on a tick where it has nothing to do."""
         now = self.clock.now_us()
-        self._remember_gps()
         for ls in self.links:
             for data in ls.link.receive():
                 msgs, nbad = parse_datagram(ls.mav, data)
@@ -242,24 +278,42 @@ class GcsServices:
                     self._count_bad("malformed MAVLink")
                 for msg in msgs:
                     self._dispatch(ls, msg, now)
-        self._finish_deferred(now)
+        if self._deferred:
+            self._finish_deferred(now)
         self._send_camera_triggers()
         while self._statustext:
             sev, text = self._statustext.pop(0)
             for chunk in self._statustext_chunks(sev, text):
                 self._send_all(lambda mav, c=chunk: c)
-        self._send_params()
+        if self._param_queue:
+            self._send_params()
         if self.missions is not None:           # mission protocol: retries, MISSION_CURRENT 1 Hz
             self.missions.update(self.links, now)
         self._broadcast_home(now)
+        built: dict[str, list] = {}         # a stream due on several links is built once
         for ls in self.links:
-            for name, interval in ls.intervals_us.items():
-                due = ls.next_due_us.get(name, 0)
-                if now >= due and interval > 0:
-                    nxt = due + interval
-                    ls.next_due_us[name] = nxt if nxt > now else now + interval   # no burst after a pause
-                    for msg in self._build(name, ls.mav, now):
-                        ls.link.send(msg.pack(ls.mav))
+            if now >= ls.next_stream_us:
+                self._send_streams(ls, now, built)
+
+    def _send_streams(self, ls: LinkState, now: int, built: dict[str, list]) -> None:
+        """Every stream of `ls` due at `now`, and when the next one is due."""
+        soonest = math.inf
+        due_us = ls.next_due_us
+        for name, interval in ls.intervals_us.items():
+            if interval <= 0:
+                continue
+            due = due_us.get(name, 0)
+            if now >= due:
+                nxt = due + interval
+                due = due_us[name] = nxt if nxt > now else now + interval   # no burst after a pause
+                msgs = built.get(name)
+                if msgs is None:
+                    msgs = built[name] = self._build(name, ls.mav, now)
+                for msg in msgs:
+                    ls.link.send(msg.pack(ls.mav))         # this link's sequence number
+            if due < soonest:
+                soonest = due
+        ls.next_stream_us = soonest
 
     def _dispatch(self, ls: LinkState, msg, now: int) -> None:
         handler = self._handlers.get(msg.get_type())
@@ -412,20 +466,8 @@ class GcsServices:
         acc_h = p.get("EST_GPS_P_NOISE") if p is not None else 0.0
         return mav.estimator_status_encode(est.time_us, flags, vel_ratio, pos_ratio, 0, 0, 0, 0, acc_h, acc_h)
 
-    def _remember_gps(self) -> None:
-        """The last GPS fix, for GPS_RAW_INT: from the view's `last_gps` if it has one, else from
-        the frame of this tick (services run every tick, after the sensors)."""
-        gps = getattr(self.view, "last_gps", None)
-        if callable(gps):
-            gps = gps()
-        if gps is None:
-            frame = getattr(self.view, "frame", None)
-            gps = getattr(frame, "gps", None)
-        if gps is not None:
-            self._last_gps = gps
-
     def _gps_raw_int(self, mav, now: int):
-        g = self._last_gps
+        g = self.view.last_gps
         if g is None:
             return None
         vn, ve, _ = g.vel_ned_m_s
@@ -837,17 +879,13 @@ class GcsServices:
         if not is_set(interval):
             return CommandResult(Outcome.DENIED, f"Message interval {interval} not valid")
         if interval < 0:                               # PX4: any negative interval is "off"
-            ls.intervals_us[name] = -1
-        elif interval == 0:                        # back to the default
-            default = self.default_intervals().get(name)
-            if default is None:
-                ls.intervals_us.pop(name, None)
-            else:
-                ls.intervals_us[name] = default
+            ls.set_interval(name, -1)
+        elif interval == 0:                        # back to the default (None: not a default stream)
+            ls.set_interval(name, self.default_intervals().get(name))
         else:
-            # at most 1 kHz (the loop is slower), at least once in INT32_MAX us (MESSAGE_INTERVAL's field)
-            ls.intervals_us[name] = min(max(int(interval), 1000), INT32_MAX)
-            ls.next_due_us[name] = 0                             # first one now
+            # at most 1 kHz (the loop is slower), at least once in INT32_MAX us (MESSAGE_INTERVAL's
+            # field); the first one now
+            ls.set_interval(name, min(max(int(interval), 1000), INT32_MAX), now=True)
         return CommandResult(Outcome.ACCEPTED)
 
     def _cmd_get_message_interval(self, c: Command, ls) -> CommandResult:
@@ -876,13 +914,13 @@ class GcsServices:
     def handle_param_request_list(self, ls: LinkState, msg, now: int) -> None:
         if not self._for_our_component(msg):
             return
-        self._param_queue = [q for q in self._param_queue if q[0] is not ls]
+        self._param_queue = deque(q for q in self._param_queue if q[0] is not ls)
         self._param_queue.extend((ls, i) for i in range(self.params.count))
 
     def _send_params(self, per_update: int = 20) -> None:
         # a list is paced over several ticks so telemetry keeps flowing
         for _ in range(min(per_update, len(self._param_queue))):
-            ls, i = self._param_queue.pop(0)
+            ls, i = self._param_queue.popleft()
             ls.link.send(self._param_value(ls.mav, i).pack(ls.mav))
 
     def handle_param_request_read(self, ls: LinkState, msg, now: int) -> None:

@@ -3,6 +3,12 @@
 PX4's commander + navigator in one place. It owns the armed state and the navigation state,
 answers commands with a MAV_RESULT-like outcome and a reason, and produces the Reference the
 controller tracks each tick (position, velocity, acceleration, yaw, yaw rate; trajectory.py).
+Two entry points, as PX4 runs its navigator slower than its position controller:
+``update(est)`` every tick steps the reference toward the target (smooth at the loop rate);
+``navigate(est)`` at tens of Hz (the Vehicle: 50 Hz) makes the decisions: take-off done, the
+mission item reached and the next one entered, RTL phases, touchdown, failsafes, and the
+speed limits from the parameters. Commands set the target at once; the reference follows it
+from the next tick.
 
     IDLE --arm/takeoff--> TAKEOFF --> LOITER <--> MISSION / POSCTL
                  any flying state --> RTL (climb, return, land) --> IDLE (disarmed)
@@ -19,7 +25,8 @@ Failsafes (each announced by ``notify`` and visible in ``nav`` and ``failsafe``)
 (no GCS HEARTBEAT for COM_DL_LOSS_T s of the estimate's clock, once a GCS was connected, i.e.
 sent two heartbeats within COM_DL_LOSS_T: a single one-off HEARTBEAT is not a link) -> RTL;
 battery below BAT_LOW_THR -> RTL, below BAT_CRIT_THR -> LAND; geofence (GF_MAX_HOR_DIST,
-GF_MAX_VER_DIST from home, 0 = off) -> RTL. Every timer runs on ``StateEstimate.time_us``.
+GF_MAX_VER_DIST from home, 0 = off) -> RTL. Every timer runs on ``StateEstimate.time_us``
+and is good to one navigator period.
 """
 from __future__ import annotations
 
@@ -41,8 +48,10 @@ LAND_SLOW_ALT_M = 3.0       # above this the descent uses MPC_Z_VEL_MAX_DN, belo
 ALT_ACC_RAD_M = 0.8         # PX4 NAV_MC_ALT_RAD: vertical acceptance of a waypoint
 LAND_ALIGN_M = 0.5          # a landing descends once the reference is this close above the spot
 YAW_ACC_DEG_S2 = 60.0       # yaw acceleration of the reference
+YAW_ACC_RAD_S2 = math.radians(YAW_ACC_DEG_S2)
 YAW_TO_WAYPOINT_MIN_M = 1.0 # a waypoint with yaw NaN this far away or more is faced
 BATTERY_DEBOUNCE_S = 2.0    # a battery level must stay below a threshold this long
+MAX_DT_S = 0.1              # a paused or jumping clock counts as this much time at most
 RTL_BELOW_FENCE_M = 1.0     # RTL altitude stays this far under GF_MAX_VER_DIST
 SPEED_MARGIN = 0.9          # the reference flies at most 0.9 MPC_XY_VEL_MAX: tracking overshoot
                             # (a few %) keeps the vehicle itself under the limit (seed 000: 4 m/s)
@@ -113,7 +122,8 @@ class Commander:
     Parameters
     ----------
     params : Params
-        Read every tick (MPC_*, NAV_ACC_RAD, RTL_RETURN_ALT, COM_DL_LOSS_T, BAT_*, GF_*, ...).
+        Read by ``navigate`` and the commands (MPC_*, NAV_ACC_RAD, RTL_RETURN_ALT, COM_DL_LOSS_T,
+        BAT_*, GF_*, ...), never by the per-tick ``update``.
     notify : callable(severity, text)
         STATUSTEXT to the ground (MAV_SEVERITY numbers).
     missions : MissionService or None
@@ -151,7 +161,8 @@ class Commander:
         self.failsafe: str | None = None
         self._ready_said = False
         self._landed_for_s = 0.0
-        self._last_us: int | None = None
+        self._last_us: int | None = None          # estimate time of the last update (tick)
+        self._nav_us: int | None = None           # ... and of the last navigate
         self._landing = False             # in the descent of LAND, RTL or a mission NAV_LAND
         self._land_ne = (0.0, 0.0)
         self._cruise_m_s: float | None = None       # DO_CHANGE_SPEED; None: MPC_XY_VEL_MAX
@@ -187,6 +198,9 @@ class Commander:
             missions.on_mission_changed = self._on_mission_changed
             missions.on_current_set = self._on_current_set
             self._set_mission_state(MS_NOT_STARTED)
+        # what the reference flies within (parameters, cruise speed, landing): refreshed by navigate
+        self._lim = self._limits()
+        self._yaw_rate_max_rad_s = math.radians(params.get("MC_YAWRATE_MAX"))
 
     # ------------------------------------------------------------------ views
     @property
@@ -510,45 +524,55 @@ class Commander:
 
     # ------------------------------------------------------------------ every tick
     def update(self, est: StateEstimate) -> Reference | None:
-        """Advance the navigation state; the Reference to track, or None (motors idle)."""
+        """The Reference to track this tick, or None (motors idle): the reference steps toward
+        the target every tick, so it stays smooth whatever rate the target changes at."""
         dt = 0.0 if self._last_us is None else (est.time_us - self._last_us) * 1e-6
-        dt = min(max(dt, 0.0), 0.1)      # clamp: a paused or jumping clock never yanks the reference
+        dt = min(max(dt, 0.0), MAX_DT_S)      # a paused or jumping clock never yanks the reference
         self._last_us = est.time_us
+        self.est = est
+        if not self.flying or dt <= 0.0:
+            return None
+        self._camera_step(est)
+        tracker = self.tracker
+        tracker.step(self.target_ned, self._lim, dt)
+        self.yaw.step(self.yaw_sp, self._yaw_rate_max_rad_s, YAW_ACC_RAD_S2, dt)
+        if self.nav is NavState.ALTCTL:
+            # the horizontal position is not held: the reference follows the vehicle (and the
+            # yaw reference its heading), so any exit (hold, land, a failsafe) brakes from here
+            tracker.follow_horizontal(est.pos_ned_m, est.vel_ned_m_s)
+            self.target_ned = (est.pos_ned_m[0], est.pos_ned_m[1], self.target_ned[2])
+            self.yaw.reset(est.euler_rad[2])
+            self.yaw_sp = est.euler_rad[2]
+            return Reference(tracker.pos, tracker.vel, tracker.acc, self.attitude_sp[2],
+                             0.0, attitude_rad=self.attitude_sp)
+        return Reference(tracker.pos, tracker.vel, tracker.acc, self.yaw.yaw, self.yaw.rate)
+
+    # ------------------------------------------------------------------ at the navigator rate
+    def navigate(self, est: StateEstimate) -> None:
+        """Advance the navigation state: the prearm "Ready" text, take-off done, mission items,
+        RTL phases, touchdown and the failsafes; then the limits ``update`` flies within."""
+        dt = 0.0 if self._nav_us is None else min(max((est.time_us - self._nav_us) * 1e-6, 0.0), MAX_DT_S)
+        self._nav_us = est.time_us
         self.est = est
         if not self._ready_said and not self.armed and self.prearm_failure() is None:
             self._ready_said = True
             self.notify(6, READY_TEXT)      # PX4 says so once; launchers wait for it
-        if not self.flying or dt <= 0.0:
-            return None
-        self._check_failsafes(est)
-        self._camera_step(est)
-        lim = self._limits()
-        if self.nav is NavState.MISSION:
-            self._mission_step(est, dt)
-        elif self.nav is NavState.RTL:
-            self._rtl_step(est)
-        if not self.flying:
-            return None
-        if self._landing:
-            if self._land_step(est, dt, lim):
-                return None
-        self.tracker.step(self.target_ned, lim, dt)
-        p = self.params.get
-        self.yaw.step(self.yaw_sp, math.radians(p("MC_YAWRATE_MAX")), math.radians(YAW_ACC_DEG_S2), dt)
-        if self.nav is NavState.TAKEOFF and self.tracker.arrived(self.target_ned):
-            # a take-off from POSCTL on the ground ends in POSCTL, else in AUTO.LOITER
-            self.nav = NavState.POSCTL if self.ground_mode is NavState.POSCTL else NavState.LOITER
-            self.notify(6, "Takeoff complete, holding")
-        if self.nav is NavState.ALTCTL:
-            # the horizontal position is not held: the reference follows the vehicle (and the
-            # yaw reference its heading), so any exit (hold, land, a failsafe) brakes from here
-            self.tracker.follow_horizontal(est.pos_ned_m, est.vel_ned_m_s)
-            self.target_ned = (est.pos_ned_m[0], est.pos_ned_m[1], self.target_ned[2])
-            self.yaw.reset(est.euler_rad[2])
-            self.yaw_sp = est.euler_rad[2]
-            return Reference(self.tracker.pos, self.tracker.vel, self.tracker.acc, self.attitude_sp[2],
-                             0.0, attitude_rad=self.attitude_sp)
-        return Reference(self.tracker.pos, self.tracker.vel, self.tracker.acc, self.yaw.yaw, self.yaw.rate)
+        if self.flying:
+            self._check_failsafes(est)
+            if self.nav is NavState.MISSION:
+                self._mission_step(est)
+            elif self.nav is NavState.RTL:
+                self._rtl_step(est)
+            if self._landing and self.flying:
+                self._land_step(est, dt)
+            if self.nav is NavState.TAKEOFF and self.tracker.arrived(self.target_ned):
+                # a take-off from POSCTL on the ground ends in POSCTL, else in AUTO.LOITER
+                self.nav = NavState.POSCTL if self.ground_mode is NavState.POSCTL else NavState.LOITER
+                self.notify(6, "Takeoff complete, holding")
+        # after the decisions: a parameter change, DO_CHANGE_SPEED or a landing's slower
+        # descent is flown from the next tick
+        self._lim = self._limits()
+        self._yaw_rate_max_rad_s = math.radians(self.params.get("MC_YAWRATE_MAX"))
 
     # ------------------------------------------------------------------ internals: motion
     def _limits(self) -> PathLimits:
@@ -580,20 +604,26 @@ class Commander:
         self._landing = True
         self._landed_for_s = 0.0
         self._land_ne = (ne[0], ne[1])
+        self._land_target()
 
-    def _land_step(self, est: StateEstimate, dt: float, lim: PathLimits) -> bool:
-        """Move over the landing spot, then descend; True (and disarmed) at touchdown."""
-        hd = self.home_ned[2]
+    def _land_target(self) -> bool:
+        """Move over the landing spot at this height, then descend; True once over it."""
         n, e = self._land_ne
-        over = math.hypot(n - self.tracker.pre_pos[0], e - self.tracker.pre_pos[1]) < LAND_ALIGN_M
-        self.target_ned = (n, e, hd + MAX_LAND_REF_BELOW_M if over else self.tracker.pre_pos[2])
-        height = hd - est.pos_ned_m[2]
+        pre = self.tracker.pre_pos
+        over = math.hypot(n - pre[0], e - pre[1]) < LAND_ALIGN_M
+        self.target_ned = (n, e, self.home_ned[2] + MAX_LAND_REF_BELOW_M if over else pre[2])
+        return over
+
+    def _land_step(self, est: StateEstimate, dt: float) -> None:
+        """The landing target; at touchdown (LANDED_TIME_S on the ground) disarm."""
+        over = self._land_target()
+        height = self.home_ned[2] - est.pos_ned_m[2]
         if over and height < LANDED_ALT_M and abs(est.vel_ned_m_s[2]) < LANDED_SPEED_M_S:
             self._landed_for_s += dt
         else:
             self._landed_for_s = 0.0
         if self._landed_for_s < LANDED_TIME_S:
-            return False
+            return
         self.landed = True
         self.notify(6, "Landing detected")
         if self.nav is NavState.MISSION and self._item is not None:
@@ -603,7 +633,6 @@ class Commander:
             self._reach(self._rtl_mission_seq)
             self._rtl_mission_seq = None
         self.disarm()
-        return True
 
     # ------------------------------------------------------------------ internals: RTL
     def _start_rtl(self) -> None:
@@ -867,7 +896,9 @@ class Commander:
             return False
         return not self._yaw_wanted or self.yaw.arrived(self.yaw_sp, math.radians(12.0))   # PX4 MIS_YAW_ERR
 
-    def _mission_step(self, est: StateEstimate, dt: float) -> None:
+    def _mission_step(self, est: StateEstimate) -> None:
+        if self._reached_us is not None and self._reached_us == self._last_us:
+            return                            # a command reached an item this tick: one per tick
         m = self.missions
         roi = self._roi_ned
         if roi is not None:                   # face the region of interest (PX4: ROI yaw)

@@ -83,34 +83,41 @@ class PathTracker:
             self._acc[i] = 0.0
 
     def step(self, target_ned_m, lim: PathLimits, dt_s: float) -> None:
+        # every tick: written out per axis in plain floats (no lists or generators per step)
         if dt_s <= 0.0:
             return
-        p, v = self.pre_pos, self.pre_vel
-        e = [t - x for t, x in zip(target_ned_m, p)]
-        dist = _norm(e)
+        tn, te, td = target_ned_m
+        pn, pe, pd = self.pre_pos
+        vn, ve, vd = self.pre_vel
+        en, ee, ed = tn - pn, te - pe, td - pd
+        dist = math.sqrt(en * en + ee * ee + ed * ed)
         a = lim.acc_m_s2
         if dist > 1e-9:
-            u = [x / dist for x in e]
+            u = (en / dist, ee / dist, ed / dist)
             speed = min(direction_speed_limit(u, lim), math.sqrt(2.0 * a * dist), dist / dt_s)
-            v_des = [x * speed for x in u]
+            dvn, dve, dvd = u[0] * speed - vn, u[1] * speed - ve, u[2] * speed - vd
         else:
-            v_des = [0.0, 0.0, 0.0]
-        dv = [d - x for d, x in zip(v_des, v)]
-        n = _norm(dv)
-        if n > a * dt_s:
-            dv = [x * a * dt_s / n for x in dv]
-        v_new = [x + d for x, d in zip(v, dv)]
-        p_new = [x + 0.5 * (v0 + v1) * dt_s for x, v0, v1 in zip(p, v, v_new)]
-        if _norm([t - x for t, x in zip(target_ned_m, p_new)]) < SNAP_DIST_M and _norm(v_new) < SNAP_SPEED_M_S:
-            p_new, v_new = [float(t) for t in target_ned_m], [0.0, 0.0, 0.0]
-        self.pre_pos, self.pre_vel = p_new, v_new
+            dvn, dve, dvd = 0.0 - vn, 0.0 - ve, 0.0 - vd
+        n = math.sqrt(dvn * dvn + dve * dve + dvd * dvd)
+        if n > a * dt_s:                      # |dv| <= a dt
+            dvn, dve, dvd = dvn * a * dt_s / n, dve * a * dt_s / n, dvd * a * dt_s / n
+        v1n, v1e, v1d = vn + dvn, ve + dve, vd + dvd
+        p1n, p1e, p1d = pn + 0.5 * (vn + v1n) * dt_s, pe + 0.5 * (ve + v1e) * dt_s, pd + 0.5 * (vd + v1d) * dt_s
+        en, ee, ed = tn - p1n, te - p1e, td - p1d
+        if math.sqrt(en * en + ee * ee + ed * ed) < SNAP_DIST_M and \
+                math.sqrt(v1n * v1n + v1e * v1e + v1d * v1d) < SNAP_SPEED_M_S:
+            self.pre_pos, self.pre_vel = [float(tn), float(te), float(td)], [0.0, 0.0, 0.0]
+        else:
+            self.pre_pos, self.pre_vel = [p1n, p1e, p1d], [v1n, v1e, v1d]
         # critically damped smoothing filter (semi-implicit Euler)
         w = self.w
-        for i in range(3):
-            acc = w * w * (p_new[i] - self._pos[i]) - 2.0 * w * self._vel[i]
-            self._vel[i] += acc * dt_s
-            self._pos[i] += self._vel[i] * dt_s
-            self._acc[i] = acc
+        w2, w_2 = w * w, 2.0 * w
+        pos, vel, acc_out = self._pos, self._vel, self._acc
+        for i, target in enumerate(self.pre_pos):
+            acc = w2 * (target - pos[i]) - w_2 * vel[i]
+            vel[i] += acc * dt_s
+            pos[i] += vel[i] * dt_s
+            acc_out[i] = acc
 
     def pre_distance(self, target_ned_m) -> float:
         """How far the pre-reference still is from ``target_ned_m`` [m]."""

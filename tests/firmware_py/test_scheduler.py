@@ -38,3 +38,8 @@ def test_a_deliberately_slow_task_is_counted_as_overrun():
     assert s.stats["slow"].overruns == 10
     assert s.stats["fast"].overruns == 0
     assert s.load > 0.0
+
+
+def test_the_navigator_runs_at_50_hz_or_the_fastest_slower_rate_that_divides_the_loop():
+    from firmware_py.vehicle import navigator_rate_hz
+    assert [navigator_rate_hz(r) for r in (400, 1000, 250, 120, 50, 30)] == [50, 50, 50, 40, 50, 30]

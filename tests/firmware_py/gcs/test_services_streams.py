@@ -359,3 +359,26 @@ def test_the_firmware_version_is_the_package_version():
     from firmware_py.gcs.services import FIRMWARE_VERSION
     project = tomllib.loads((Path(__file__).parents[3] / "pyproject.toml").read_text())["project"]
     assert ".".join(map(str, FIRMWARE_VERSION)) == project["version"]
+
+
+def test_the_stream_table_is_read_only_on_ticks_where_a_stream_is_due():
+    """Most ticks send no telemetry (the fastest default stream is 20 Hz, the loop 400 Hz): on
+    those the services look at no stream at all."""
+    b = Bench(streams=True)
+    looked = []
+    send_streams = b.gcs._send_streams
+    b.gcs._send_streams = lambda ls, now, built: looked.append(now) or send_streams(ls, now, built)
+    attitude = sum(len(of_type(b.tick(), "ATTITUDE")) for _ in range(400))
+    assert attitude == pytest.approx(20, abs=1)
+    assert len(looked) <= 2 * 21                      # two links, the 20 Hz grid of the defaults
+
+
+def test_a_stream_switched_off_and_back_to_its_default_resumes_at_its_rate(b):
+    ls = b.gcs.links[0]
+    ls.intervals_us = dict(b.gcs.default_intervals())
+    b.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, -1)
+    assert sum(len(of_type(b.tick(), "ATTITUDE")) for _ in range(100)) == 0
+    b.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 0)
+    assert sum(len(of_type(b.tick(), "ATTITUDE")) for _ in range(400)) == pytest.approx(20, abs=1)
+    b.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 10_000)   # faster: from now
+    assert sum(len(of_type(b.tick(), "ATTITUDE")) for _ in range(400)) == pytest.approx(100, abs=1)

@@ -11,6 +11,7 @@ from firmware_py.storage.param_table import TABLE
 
 ORIGIN = (-15.7939, -47.8828, 1172.0)
 DT_US = 2500                      # 400 Hz
+NAV_EVERY = 8                     # navigate() at 50 Hz, after update(), as the Vehicle's task table runs it
 
 
 class FakeParams:
@@ -83,6 +84,7 @@ class SimVehicle:
         self.yaw = 0.0
         self.tau = tau_s
         self.refs = []            # (t_s, Reference)
+        self.ticks = 0
         self.texts: list[str] = []
 
     def estimate(self):
@@ -90,7 +92,11 @@ class SimVehicle:
                              (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), ORIGIN, True)
 
     def step(self):
-        ref = self.cmd.update(self.estimate())
+        est = self.estimate()
+        ref = self.cmd.update(est)
+        if self.ticks % NAV_EVERY == 0:
+            self.cmd.navigate(est)
+        self.ticks += 1
         self.t_us += DT_US
         dt = DT_US * 1e-6
         if ref is not None:

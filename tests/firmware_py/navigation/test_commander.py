@@ -574,3 +574,44 @@ def test_leaving_attitude_hold_brakes_where_the_vehicle_is_not_where_it_started(
     assert cmd.hold().outcome is Outcome.ACCEPTED
     n, e, _ = cmd.target_ned
     assert math.hypot(n - sim.pos[0], e - sim.pos[1]) < 2.0
+
+
+def test_update_steps_the_reference_every_tick_and_navigate_makes_the_decisions():
+    """The per-tick update only moves the reference toward the target; that the take-off is
+    done (and every other decision) is navigate's, at the navigator rate."""
+    cmd, sim = make(None)
+    cmd.arm()
+    cmd.takeoff(2.0)
+    refs = []
+    for k in range(1, 400 * 15):              # 15 s of ticks without a navigate
+        sim.t_us += 2500
+        refs.append(cmd.update(sim.estimate()))
+    assert refs[-1].pos_ned_m[2] == pytest.approx(-2.0, abs=1e-3) and cmd.nav is NavState.TAKEOFF
+    assert all(b.pos_ned_m[2] <= a.pos_ned_m[2] for a, b in zip(refs, refs[1:]))   # climbing every tick
+    cmd.navigate(sim.estimate())
+    assert cmd.nav is NavState.LOITER and "Takeoff complete, holding" in sim.texts
+
+
+def test_a_command_between_navigator_steps_is_followed_from_the_next_tick():
+    cmd, sim = make(None)
+    cmd.arm()
+    cmd.takeoff(3.0)
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    while sim.ticks % 8 != 1:                 # just after a navigate: seven ticks until the next
+        sim.step()
+    assert cmd.land().outcome is Outcome.ACCEPTED
+    assert cmd.target_ned[2] == pytest.approx(0.5)          # over the spot: down, at once
+    sim.step()
+    assert cmd.tracker.pre_vel[2] > 0.0                      # the reference heads down on the next tick
+
+
+def test_touchdown_is_detected_landed_time_after_the_vehicle_settles():
+    cmd, sim = make(None)
+    cmd.arm()
+    cmd.takeoff(2.0)
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    cmd.land()
+    settled = []
+    assert sim.run(30, until=lambda: (settled or (sim.pos[2] > -0.3 and abs(sim.vel[2]) < 0.15
+                                                  and settled.append(sim.t_us))) and not cmd.armed)
+    assert (sim.t_us - settled[0]) * 1e-6 == pytest.approx(1.0, abs=0.03)     # one navigator period
