@@ -7,6 +7,7 @@ resent after a loss) is answered with the last controls, without a new tick.
 """
 from __future__ import annotations
 
+import select
 import socket
 import time
 from typing import Sequence
@@ -158,6 +159,10 @@ class UdpGcsLink:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(local_addr)
         self.sock.setblocking(False)
+        # receive() runs every tick and almost always finds nothing: one poll(0) says so
+        # without raising (and catching) BlockingIOError
+        self._poll = select.poll()
+        self._poll.register(self.sock, select.POLLIN)
         self.remote = remote_addr
         self.partner: tuple[str, int] | None = None
         self._partner_seen_s = 0.0
@@ -178,6 +183,8 @@ class UdpGcsLink:
             pass    # nobody listening (ECONNREFUSED on loopback): like a radio, keep going
 
     def receive(self) -> list[bytes]:
+        if not self._poll.poll(0):
+            return []
         out = []
         while True:
             try:

@@ -93,6 +93,7 @@ class ParamStore:
         self._by_key = {p.key: p for p in self.table}
         self._defaults = {p.name: _canonical(p, p.default) for p in self.table}
         self._values = dict(self._defaults)
+        self._saved: bytes | None = None      # the payload last known to be in the EEPROM
 
     # -- lookup ---------------------------------------------------------------------------
     @property
@@ -155,6 +156,7 @@ class ParamStore:
     def reset_to_defaults(self) -> None:
         """Every value back to its default, in RAM (call `save` to persist)."""
         self._values = dict(self._defaults)
+        self._saved: bytes | None = None      # the payload last known to be in the EEPROM
 
     # -- persistence ----------------------------------------------------------------------
     def encode(self) -> bytes:
@@ -173,14 +175,18 @@ class ParamStore:
             Too many non-default values for this board; the stored copy is unchanged.
         """
         payload = self.encode()
+        if payload == self._saved:            # the 1 Hz save task: nothing changed since (cheap)
+            return len(payload)
         if self.eeprom.read_area(AREA) != payload:
             self.eeprom.write_area(AREA, payload)
+        self._saved = payload
         return len(payload)
 
     def load(self) -> LoadReport:
         """Reset to defaults, then apply the stored values that are still valid."""
         self.reset_to_defaults()
         payload = self.eeprom.read_area(AREA)
+        self._saved = None                    # compare with the EEPROM at the next save
         if payload is None:
             return LoadReport("defaults", problem="no valid params copy in the EEPROM")
         try:
