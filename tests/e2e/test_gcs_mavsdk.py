@@ -46,7 +46,7 @@ async def fly(api_port):
 
 
 def test_mavsdk_health_all_ok_arm_takeoff_hold_land(tmp_path):
-    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="1")
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="4")
     try:
         pos = asyncio.run(asyncio.wait_for(fly(run.api_port), 240))
     finally:
@@ -107,7 +107,7 @@ async def fly_mission(api_port, log):
 
 def test_mavsdk_mission_10_waypoints_rtl_land_disarm(tmp_path):
     log = []
-    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="2")
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="4")
     try:
         seen, home, pos = asyncio.run(asyncio.wait_for(fly_mission(run.api_port, log), 85))
     finally:
@@ -239,7 +239,7 @@ def ned_of(home, p):
 @pytest.mark.parametrize("kind", ["plan", "wpl"])
 def test_mavsdk_mission_raw_import_and_fly(tmp_path, kind):
     log = []
-    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="2")
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="4")
     try:
         home, far, pos = asyncio.run(asyncio.wait_for(fly_raw(run.api_port, tmp_path, kind, log), 85))
     finally:
@@ -326,7 +326,7 @@ def mavsdk_server_or_skip():
 def test_mavsdk_grpc_mission_10_waypoints_rtl_land_disarm(tmp_path):
     mavsdk_server_or_skip()
     log = []
-    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="2")
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="4")
     try:
         seen, home, pos = asyncio.run(asyncio.wait_for(fly_mission_grpc(run.api_port, log), 85))
     finally:

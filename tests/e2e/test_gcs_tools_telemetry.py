@@ -11,6 +11,7 @@ from gcs_tools import watch
 from gcs_tools import telemetry as tm
 from gcs_tools.link import Link, M
 from tests.e2e.sitl_run import Sitl
+from tests.ground_station import GroundStation
 
 RECORD_S = 5.0
 
@@ -26,7 +27,10 @@ def cli(module, *argv):
 @pytest.fixture(scope="module")
 def vehicle(tmp_path_factory):
     run = Sitl(tmp_path_factory.mktemp("gcs_tools_telemetry"), firmware_args=["--wipe"])
+    gcs = GroundStation(run.gcs_port, target_system=run.instance + 1)
     try:
+        gcs.wait_heartbeat()            # up and talking before a 2 s `inspect` listens to it
+        gcs.close()
         yield run
     finally:
         run.stop()
