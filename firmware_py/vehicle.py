@@ -187,6 +187,14 @@ class Vehicle:
     def load(self) -> float:
         return self.scheduler.load
 
+    def loop_timing(self) -> tuple[int, int, float]:
+        """(task overruns, ticks started > 0.5 ms late, p99 tick-start lateness us); the last
+        two from the real-time pacer (hal/pacing.py), zero in lockstep."""
+        pacer = getattr(self.hal.sensors, "pacer", None)
+        if pacer is None:
+            return self.scheduler.overruns(), 0, 0.0
+        return self.scheduler.overruns(), pacer.late_count, pacer.lateness_percentiles_us()[1]
+
     def bad_input_count(self) -> int:
         stats = getattr(self.hal.sensors, "stats", None)
         return sum(stats.counts.values()) if stats is not None else 0

@@ -436,9 +436,13 @@ class GcsServices:
         volt_mv = int(b[0].voltage_v * 1000) if b and math.isfinite(b[0].voltage_v) else 65535
         amps_ca = int(sum(x.current_a for x in b) * 100) if b else -1
         remaining = int(min(x.remaining for x in b) * 100) if b and all(x.remaining >= 0 for x in b) else -1
+        overruns, late, p99_us = v.loop_timing()
+        # errors_count1..4 are autopilot-specific: sim-link bad input, task overruns, and in
+        # real time the ticks that started > 0.5 ms late and the p99 tick-start lateness [us]
         return mav.sys_status_encode(present, present, health, min(int(v.load() * 1000), 1000), volt_mv,
                                      amps_ca, remaining, 0, sum(self.bad.values()) % 65536,
-                                     v.bad_input_count() % 65536, 0, 0, 0)
+                                     v.bad_input_count() % 65536, min(overruns, 65535), min(late, 65535),
+                                     min(int(p99_us), 65535))
 
     def _battery_status(self, mav, b):
         cells = self.params.get("BAT_N_CELLS") if self.params is not None else 1

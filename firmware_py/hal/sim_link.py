@@ -61,6 +61,8 @@ class SimEndpoint:
     given by the transport in real time.
     """
 
+    pacer = None                            # real time: the TickPacer (hal/pacing.py)
+
     def __init__(self, *, system_id: int = 1, lockstep: bool = True, clock=None):
         self.lockstep = lockstep
         self.codec = sc.SimCodec(system_id, mavlink.MAV_COMP_ID_AUTOPILOT1)

@@ -119,6 +119,7 @@ class FakeView:
         self.last_gps = GpsSample(9_900_000, -15.79391, -47.88281, 1175.0, (0.0, 1.0, 0.0), 3, 0.8, 1.2, 12)
         self.reference = Reference((1.0, 2.0, -3.5), (0.5, 0.0, -0.1), (0.0, 0.1, 0.0), 0.3, 0.05)
         self.truth_msg = None
+        self.timing = (0, 0, 0.0)          # (task overruns, late ticks, p99 lateness us)
 
     def truth(self):
         return self.truth_msg
@@ -140,6 +141,10 @@ class FakeView:
 
     def bad_input_count(self):
         return 0
+
+    def loop_timing(self):
+        return self.timing
+
 
     def sensor_health_bits(self):
         return 0xFFFFFFFF

@@ -301,6 +301,16 @@ def test_sys_status_health_has_the_prearm_bit_when_arming_would_pass(b):
     assert not s.onboard_control_sensors_health & prearm
 
 
+def test_sys_status_carries_task_overruns_and_real_time_tick_lateness(b):
+    b.gcs.links[0].intervals_us = {"SYS_STATUS": 1_000_000}
+    b.view.timing = (3, 17, 812.4)
+    (s,) = of_type(b.tick(), "SYS_STATUS")
+    assert (s.errors_count2, s.errors_count3, s.errors_count4) == (3, 17, 812)
+    b.view.timing = (70_000, 0, 1e9)                     # clamped to the uint16 fields
+    (s,) = of_type(b.tick(1_000_000), "SYS_STATUS")
+    assert (s.errors_count2, s.errors_count4) == (65535, 65535)
+
+
 def test_home_that_only_jitters_is_not_broadcast_again_before_the_period(b):
     b.gcs._next_home_us = 0
     b.tick()
