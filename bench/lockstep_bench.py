@@ -119,9 +119,10 @@ def main(runs: int = 2) -> None:
         b = before.get("tasks_us", {}).get(name)
         print(f"  {name:<12} {b if b is not None else '-':>8} {tasks[True].get(name, '-'):>8} "
               f"{ip_tasks.get(name, '-'):>8}")
-    per_tick = lambda t: sum(v for k, v in t.items() if k not in ("battery", "param_save"))  # noqa: E731
+    share = {"navigator": 1 / 8, "battery": 1 / 40, "param_save": 1 / 400}      # 50, 10, 1 Hz of 400
+    per_tick = lambda t: sum(v * share.get(k, 1.0) for k, v in t.items())        # noqa: E731
     if before:
-        print(f"  every-tick total: before {per_tick(before['tasks_us']):.0f} us, UDP now {per_tick(tasks[True]):.0f} us "
+        print(f"  per tick (slower tasks by their share): before {per_tick(before['tasks_us']):.0f} us, UDP now {per_tick(tasks[True]):.0f} us "
               f"(pwm_out holds the send that wakes the plant), in-process {per_tick(ip_tasks):.0f} us")
 
 
