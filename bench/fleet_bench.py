@@ -36,19 +36,23 @@ def run(count: int = COUNT, sim_s: float = SIM_S):
         out = []
         for v in fleet.vehicles:
             text = v.log.read_text()
-            m = re.search(r"([\d.]+)x from the first reply, at most (\d+) ms behind", text)
-            out.append((v.instance, float(m.group(1)), int(m.group(2))) if m else (v.instance, 0.0, -1))
+            m = re.search(r"([\d.]+)x from the first reply, ([\d.]+)x over the second half, "
+                          r"at most (\d+) ms behind", text)
+            out.append((v.instance, float(m.group(1)), float(m.group(2)), int(m.group(3))) if m
+                       else (v.instance, 0.0, 0.0, -1))
         return out
 
 
 def main() -> None:
     print(f"== fleet: {COUNT} vehicles, lockstep at --speed 1, {SIM_S:.0f} s hover each ==")
     rows = run()
-    worst = max(abs(r - 1.0) for _, r, _ in rows)
-    for inst, ratio, behind in rows:
-        print(f"  vehicle {inst}: {ratio:.4f}x wall clock, at most {behind} ms behind")
-    print(f"  worst deviation {worst * 100:.2f} % of wall clock (goal <= {GOAL * 100:.0f} %): "
-          f"{'held' if worst <= GOAL else 'NOT held'}")
+    for inst, whole, steady, behind in rows:
+        print(f"  vehicle {inst}: {whole:.4f}x wall clock from its first reply (the fleet's start-up "
+              f"included), {steady:.4f}x over the last {SIM_S / 2:.0f} s; at most {behind} ms behind")
+    for label, k in (("from the first reply", 1), ("in steady flight (second half)", 2)):
+        worst = max(abs(r[k] - 1.0) for r in rows)
+        print(f"  worst deviation {label}: {worst * 100:.2f} % of wall clock (goal <= {GOAL * 100:.0f} %): "
+              f"{'held' if worst <= GOAL else 'NOT held'}")
 
 
 if __name__ == "__main__":

@@ -47,7 +47,6 @@ class LockstepSimulator(SimProtocol):
     def exchange(self, datagram: bytes, time_us: int):
         """Send one sample and return the valid reply's (pwm_us, armed); resend on timeout."""
         sock = self.sock
-        sock.settimeout(self.reply_timeout_s)
         sock.sendto(datagram, self.peer)
         waited_since = time.monotonic()
         reported_stall = False
@@ -79,6 +78,8 @@ class LockstepSimulator(SimProtocol):
 
     def run(self) -> LinkStats:
         self.wait_for_firmware()
+        self.sock.settimeout(self.reply_timeout_s)     # once, for every exchange()
+        half_us = None if self.duration_us is None else self.duration_us // 2
         wall0 = time.monotonic()
         sim0_us = self.plant.time_us
         while not self.stop_requested:
@@ -103,6 +104,8 @@ class LockstepSimulator(SimProtocol):
             self.stats.steps += 1
             if self.stats.steps == 1:
                 self.stats.first_step = (time.monotonic(), self.plant.time_us)
+            elif half_us is not None and self.stats.half_step is None and self.plant.time_us >= half_us:
+                self.stats.half_step = (time.monotonic(), self.plant.time_us)
         return self.stats
 
     def run_free(self) -> LinkStats:

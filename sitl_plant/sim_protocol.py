@@ -30,13 +30,16 @@ class LinkStats:
     stale_replies: int = 0
     bad: dict[str, int] = field(default_factory=dict)
     first_step: tuple[float, int] | None = None      # (wall s, sim us) after the first reply
+    half_step: tuple[float, int] | None = None       # the same at half the --duration
     behind_s: float = 0.0                            # --speed S: worst lag behind the pace
 
-    def steady_ratio(self, now_wall_s: float, now_sim_us: int) -> float | None:
-        """Sim seconds per wall second since the first reply (start-up excluded)."""
-        if self.first_step is None or now_wall_s <= self.first_step[0]:
+    def steady_ratio(self, now_wall_s: float, now_sim_us: int, since=None) -> float | None:
+        """Sim seconds per wall second since the first reply (start-up excluded), or since
+        ``since`` (wall s, sim us)."""
+        mark = since or self.first_step
+        if mark is None or now_wall_s <= mark[0]:
             return None
-        return (now_sim_us - self.first_step[1]) * 1e-6 / (now_wall_s - self.first_step[0])
+        return (now_sim_us - mark[1]) * 1e-6 / (now_wall_s - mark[0])
 
     def total_bad(self) -> int:
         return sum(self.bad.values())
@@ -145,8 +148,11 @@ class SimProtocol:
         st = self.stats
         sim_s = self.plant.time_us * 1e-6
         bad = ", ".join(f"{k} {v}" for k, v in sorted(st.bad.items())) or "none"
-        steady = st.steady_ratio(time.monotonic(), self.plant.time_us)
+        now = time.monotonic()
+        steady = st.steady_ratio(now, self.plant.time_us)
         pace = f"{steady:.3f}x from the first reply, " if steady is not None else ""
+        if st.half_step is not None:              # past the start-up of the other processes
+            pace += f"{st.steady_ratio(now, self.plant.time_us, st.half_step):.3f}x over the second half, "
         return (f"done: {sim_s:.3f} s simulated in {wall_s:.2f} s wall ({sim_s / max(wall_s, 1e-9):.1f}x), "
                 f"{pace}at most {st.behind_s * 1000:.0f} ms behind the pace, "
                 f"{st.steps} steps, {st.resends} resends, {st.stale_replies} stale replies, bad input: {bad}")

@@ -48,6 +48,7 @@ class UdpSimLink(SimEndpoint):
         self.plant_addr = plant_addr
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(bind_addr)
+        self.sock.settimeout(0.2)             # once: setting it per tick costs a syscall
 
     def _receive(self):
         """One datagram from the plant, or None after the socket's timeout; strangers are counted."""
@@ -73,7 +74,6 @@ class UdpSimLink(SimEndpoint):
     # ------------------------------------------------------------------ SensorInput
     def wait_frame(self) -> SensorFrame | None:
         last_hb = 0.0
-        self.sock.settimeout(0.2)
         while not self.stop_requested:
             last_hb = self._announce(last_hb)
             data = self._receive()
@@ -107,11 +107,11 @@ class UdpRealtimeSimLink(UdpSimLink):
         super().__init__(plant_addr, bind_addr=bind_addr, system_id=system_id, lockstep=False,
                          clock=WallClock())
         self.pacer = TickPacer(1.0 / loop_rate_hz, spin_s=spin_s)
+        self.sock.settimeout(0.0)             # never blocks: the pacer waits
         self._frame: SensorFrame | None = None
         self._fresh = False
 
     def _drain(self) -> None:
-        self.sock.settimeout(0.0)
         while (data := self._receive()) is not None:
             frame = self.on_datagram(data)
             if frame is not None:
