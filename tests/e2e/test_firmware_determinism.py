@@ -1,5 +1,6 @@
 """Lockstep determinism: the same seed and inputs give the same trajectory, at any speed."""
 import numpy as np
+import pytest
 
 from sitl_plant import truth_log
 from tests.e2e.sitl_run import Sitl
@@ -26,6 +27,7 @@ def test_two_runs_with_the_same_seed_give_identical_truth_logs(tmp_path):
         assert np.array_equal(a[col], b[col]), col
 
 
+@pytest.mark.slow
 def test_speed_max_equals_speed_1_for_the_first_5_s(tmp_path):
     fast, _ = flight(tmp_path, "fast", "max", 5)
     slow, _ = flight(tmp_path, "slow", "1", 5)

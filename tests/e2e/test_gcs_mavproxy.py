@@ -211,6 +211,7 @@ def test_mavproxy_loads_mission_sets_param_changes_mode_and_arms(tmp_path):
     assert any(m.param_id == "MPC_XY_VEL_MAX" and m.param_value == pytest.approx(3.5) for m in pv)
 
 
+@pytest.mark.slow
 def test_mavproxy_non_interactive_scripted_cmd_uploads_sets_arms_and_flies(tmp_path):
     """`--non-interactive --cmd`: MAVProxy runs --cmd before its first heartbeat, so the script
     schedules each command with MAVProxy's own `repeat add SECONDS CMD` (every one here is

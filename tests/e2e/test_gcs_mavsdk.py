@@ -105,6 +105,7 @@ async def fly_mission(api_port, log):
         return seen, home, await tel.position()
 
 
+@pytest.mark.slow
 def test_mavsdk_mission_10_waypoints_rtl_land_disarm(tmp_path):
     log = []
     run = Sitl(tmp_path, firmware_args=["--wipe"], speed="4")
@@ -236,6 +237,7 @@ def ned_of(home, p):
     return n, e
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["plan", "wpl"])
 def test_mavsdk_mission_raw_import_and_fly(tmp_path, kind):
     log = []
@@ -322,6 +324,7 @@ def mavsdk_server_or_skip():
         pytest.skip(f"mavsdk_server does not start: {exc}")
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")      # mavsdk_grpc's importlib.resources.path
 def test_mavsdk_grpc_mission_10_waypoints_rtl_land_disarm(tmp_path):
     mavsdk_server_or_skip()

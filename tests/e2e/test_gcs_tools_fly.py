@@ -63,6 +63,7 @@ def short_mission(north_m: float, east_m: float, alt_m: float = 5.0) -> Mission:
                     make_item(2, M.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0.0, 0.0, 0.0)], None)
 
 
+@pytest.mark.slow
 def test_fly_the_shipped_inspection_mission_succeeds_and_reports(tmp_path):
     r = quadsitl("plan", "sample", "--out", "bike", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
@@ -84,6 +85,7 @@ def test_fly_the_shipped_inspection_mission_succeeds_and_reports(tmp_path):
     assert along < 5.0 and cross < 5.0, cruise                          # cm
 
 
+@pytest.mark.slow
 def test_fly_in_process_flies_the_mission_with_no_sim_link_process(tmp_path):
     """--in-process: plant and firmware run inside `quadsitl fly`; the GCS side is unchanged."""
     from gcs_tools.mission_files import write_plan
@@ -123,6 +125,7 @@ def test_fly_a_mission_with_lat_and_lon_swapped_is_refused_by_the_vehicle_before
     assert "mission start refused" in r.stderr and "900 max" in r.stderr
 
 
+@pytest.mark.slow
 def test_fly_with_a_forced_link_loss_exits_nonzero_saying_failsafe(tmp_path):
     from gcs_tools.mission_files import write_plan
     write_plan(tmp_path / "out.plan", Mission(short_mission(60.0, 0.0).items, HOME))
@@ -133,6 +136,7 @@ def test_fly_with_a_forced_link_loss_exits_nonzero_saying_failsafe(tmp_path):
     assert "ground heartbeats stopped" in r.stdout
 
 
+@pytest.mark.slow
 def test_three_vehicles_from_one_launcher_each_fly_their_own_upload_with_ismc(tmp_path):
     gcs_base = free_port_run(3)
     inst = instance(3)
@@ -195,6 +199,7 @@ def test_three_vehicles_from_one_launcher_each_fly_their_own_upload_with_ismc(tm
     assert f"--instance {inst} " not in ps and f"--instance {inst + 2} " not in ps, "processes left behind"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind, text", [("battery", "battery low"), ("geofence", "geofence breached")])
 def test_fly_with_a_battery_or_geofence_failsafe_exits_nonzero_saying_which(tmp_path, kind, text):
     from gcs_tools.mission_files import write_plan

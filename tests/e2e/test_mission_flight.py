@@ -1,10 +1,11 @@
-"""A flown inspection mission, plant + firmware in process, the ground station over UDP: upload with pymavlink, arm, start, every
-MISSION_ITEM_REACHED seen, return to launch and land at home; the truth log stays within the
+"""A flown inspection mission, plant + firmware in process, the ground station over UDP: upload
+with pymavlink, arm, start, every MISSION_ITEM_REACHED seen, return to launch and land at home; the truth log stays within the
 seed 000 inspection limits (speed <= 4 m/s, body rates <= 75 deg/s) the whole time."""
 import math
 import time
 
 import numpy as np
+import pytest
 
 from sitl_plant import truth_log
 from tests.ground_station import M, GroundStation
@@ -111,6 +112,7 @@ def fly(tmp_path, link_loss_after_seq=None):
     return len(items), reached, texts, truth_log.load(run.truth_path), run.log_text()
 
 
+@pytest.mark.slow
 def test_an_inspection_mission_flies_every_item_returns_and_stays_within_the_limits(tmp_path):
     n, reached, texts, t, log = fly(tmp_path)
     assert reached == list(range(n)), f"MISSION_ITEM_REACHED {reached}"

@@ -87,6 +87,7 @@ def test_ten_seconds_of_lockstep_one_sample_per_reply(tmp_path):
     assert "bad input: none" in err
 
 
+@pytest.mark.slow
 def test_dropped_replies_are_resent_and_the_trajectory_is_unchanged(tmp_path):
     port = free_udp_port()
     proc, clean_log = start_plant(port, tmp_path, "clean")
