@@ -22,7 +22,6 @@ started as ``python bench/exchange_bench.py --role plant|firmware ...``.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import socket
 import subprocess

@@ -4,7 +4,7 @@ import random
 import pytest
 
 from quadsitl_common import sim_codec as sc
-from quadsitl_common.mavlink_udp import mavlink, new_codec, parse_datagram
+from quadsitl_common.mavlink_udp import new_codec, parse_datagram
 
 
 def _pymavlink_frames(mav, rng):
