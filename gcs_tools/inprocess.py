@@ -24,7 +24,7 @@ from firmware_py import __main__ as firmware_cli
 from firmware_py.firmware import BootError, Firmware, preload_mission
 from firmware_py.hal.inprocess import InProcessSimLink
 from firmware_py.navigation.commander import READY_TEXT
-from firmware_py.storage.mission_store import MissionItem
+from firmware_py.storage.mission_store import MissionItem, MissionStoreError
 from sitl_plant import __main__ as plant_cli
 from sitl_plant import truth_log
 from sitl_plant.sim_protocol import SimProtocol
@@ -103,7 +103,7 @@ class InProcessVehicle:
         if mission is not None:             # stored before boot, as a ground station would have
             try:
                 preload_mission(opts, [as_mission_item(m) for m in mission], say)
-            except (ValueError, OSError) as exc:      # MissionStoreError names the sizes
+            except (MissionStoreError, ValueError, OSError) as exc:     # it names the sizes
                 raise InProcessError(f"mission not stored: {exc}") from None
             opts.wipe = False
         try:

@@ -77,6 +77,7 @@ class SimEndpoint:
         self._pending_gps: GpsSample | None = None
         self._batteries: dict[int, BatterySample] = {}
         self._last_good = {}
+        self.resend: bytes | None = None          # set by on_datagram: the reply to send again
 
     # ------------------------------------------------------------------ decoding
     def on_datagram(self, data: bytes) -> SensorFrame | None:
