@@ -8,7 +8,8 @@ Vehicle i listens to its plant on UDP 4560+i and sends to 14550+i (GCS) and 1454
 from 18570+i and 14580+i. A vehicle is ready when its firmware says "Ready for takeoff!"
 (its prearm checks pass, as PX4 prints). Both processes of a vehicle share one CPU by default:
 in lockstep they alternate anyway, and waking a process on the other core costs more than
-the work (measured 2-3x); the vehicles of a fleet are spread over the CPUs.
+the work (measured 2-3x); the vehicles of a fleet are spread over the CPUs. In real time
+(`--realtime`) the two run at once, so they are left to the OS.
 """
 from __future__ import annotations
 
@@ -88,6 +89,10 @@ def start(instance: int = 0, *, speed: str = "max", seed: int = 0, plant_args=()
         fw_cmd += ["--api-port", str(api_port)]
     plant = subprocess.Popen(plant_cmd, env=env, stdout=stdout, stderr=stderr, text=True)
     firmware = subprocess.Popen(fw_cmd, env=env, stdout=stdout, stderr=stderr, text=True)
+    if "--realtime" in fw_cmd:
+        # in real time the two run at once, not in turns: sharing a CPU made the firmware's
+        # tick starts late by the plant's work (p99 0.7-1.1 ms pinned, 0.27-0.44 ms not)
+        pin_cpu = None
     if pin_cpu is not None and hasattr(os, "sched_setaffinity"):
         for p in (plant, firmware):
             try:
