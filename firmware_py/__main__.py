@@ -34,6 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="commands at sim times, e.g. '1:arm;1.5:takeoff 2;20:land' (batch runs)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="set a parameter at boot and store it (repeatable), like `param set` in PX4's rcS")
+    p.add_argument("--cpu", type=int, default=None,
+                   help="run on this CPU from the first sensor frame (start-up uses them all)")
     p.add_argument("--fault-after-bytes", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--debug-slow-task-us", type=int, default=0, help=argparse.SUPPRESS)
     return p
@@ -81,8 +83,14 @@ def main(argv=None) -> int:
     say(f"{boot.BOARDS[args.board].name} board, {fw.loop_hz} Hz loop, sysid {fw.system_id}, "
         f"{'real time' if args.realtime else 'lockstep'}; plant at udp 127.0.0.1:{sim_port}, "
         f"GCS {gcs_port}, API {api_port}")
-    while (frame := sim.wait_frame()) is not None and fw.step(frame):
-        pass
+    frame = sim.wait_frame()
+    if frame is not None and args.cpu is not None:
+        try:
+            os.sched_setaffinity(0, {args.cpu})
+        except (AttributeError, OSError) as exc:
+            say(f"--cpu {args.cpu} not applied ({exc})")
+    while frame is not None and fw.step(frame):
+        frame = sim.wait_frame()
     fw.shutdown()
     if fw.reboot_requested:
         reboot(argv, [sim, *fw.links], say)

@@ -87,18 +87,16 @@ def start(instance: int = 0, *, speed: str = "max", seed: int = 0, plant_args=()
         fw_cmd += ["--gcs-port", str(gcs_port)]
     if api_port is not None:
         fw_cmd += ["--api-port", str(api_port)]
-    plant = subprocess.Popen(plant_cmd, env=env, stdout=stdout, stderr=stderr, text=True)
-    firmware = subprocess.Popen(fw_cmd, env=env, stdout=stdout, stderr=stderr, text=True)
     if "--realtime" in fw_cmd:
         # in real time the two run at once, not in turns: sharing a CPU made the firmware's
         # tick starts late by the plant's work (p99 0.7-1.1 ms pinned, 0.27-0.44 ms not)
         pin_cpu = None
     if pin_cpu is not None and hasattr(os, "sched_setaffinity"):
-        for p in (plant, firmware):
-            try:
-                os.sched_setaffinity(p.pid, {pin_cpu})
-            except OSError:
-                pass
+        # each binds itself once the lockstep starts: their imports run on every CPU first
+        plant_cmd += ["--cpu", str(pin_cpu)]
+        fw_cmd += ["--cpu", str(pin_cpu)]
+    plant = subprocess.Popen(plant_cmd, env=env, stdout=stdout, stderr=stderr, text=True)
+    firmware = subprocess.Popen(fw_cmd, env=env, stdout=stdout, stderr=stderr, text=True)
     return SitlProcesses(plant, firmware, instance)
 
 

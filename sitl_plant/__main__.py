@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import socket
 import sys
@@ -104,7 +105,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reply-timeout", type=_positive(float), default=0.05,
                    help="resend a sample after this wall time without a reply [s]")
     p.add_argument("--truth-log", default=None, metavar="PATH.csv|PATH.npz")
+    p.add_argument("--cpu", type=_nonneg_int, default=None,
+                   help="run on this CPU once the firmware is found (start-up uses them all)")
     return p
+
+
+def pin_to(cpu: int) -> None:
+    """Bind this process to one CPU (the lockstep pair alternates: one CPU beats two)."""
+    try:
+        os.sched_setaffinity(0, {cpu})
+    except (AttributeError, OSError) as exc:
+        print(f"sitl_plant: --cpu {cpu} not applied ({exc})", file=sys.stderr)
 
 
 def build_plant(args, af) -> Plant:
@@ -152,7 +163,8 @@ def main(argv=None) -> int:
         print(f"sitl_plant: error: {exc}", file=sys.stderr)
         return 2
     sim = LockstepSimulator(plant, sock, speed=args.speed, reply_timeout_s=args.reply_timeout,
-                            duration_s=args.duration, truth_log=log, system_id=1 + args.instance)
+                            duration_s=args.duration, truth_log=log, system_id=1 + args.instance,
+                            on_partner=(lambda: pin_to(args.cpu)) if args.cpu is not None else None)
 
     def stop(signum, frame):
         sim.stop_requested = True

@@ -21,8 +21,9 @@ __all__ = ["LinkStats", "LockstepSimulator"]
 class LockstepSimulator(SimProtocol):
     def __init__(self, plant: Plant, sock: socket.socket, *, speed: float | None = None,
                  reply_timeout_s: float = 0.05, duration_s: float | None = None,
-                 truth_log=None, system_id: int = 1, log=sys.stderr):
+                 truth_log=None, system_id: int = 1, log=sys.stderr, on_partner=None):
         super().__init__(plant, system_id=system_id, duration_s=duration_s, truth_log=truth_log, log=log)
+        self.on_partner = on_partner        # called once the firmware is found (e.g. pin the CPU)
         self.sock = sock
         self.speed = speed                  # None: as fast as the firmware answers
         self.reply_timeout_s = reply_timeout_s
@@ -43,6 +44,8 @@ class LockstepSimulator(SimProtocol):
             if msgs:
                 self.peer = addr
                 self._say(f"firmware at {addr[0]}:{addr[1]}; lockstep running")
+                if self.on_partner is not None:
+                    self.on_partner()
 
     def exchange(self, datagram: bytes, time_us: int):
         """Send one sample and return the valid reply's (pwm_us, armed); resend on timeout."""
