@@ -19,7 +19,8 @@ from pathlib import Path
 
 from . import mission_client, mission_files
 from .link import Link, LinkError, M
-from .sitl import Fleet, SitlError, add_fleet_args, fleet_options
+from .sitl import Fleet, SitlError
+from .sitl_cli import add_fleet_args, fleet_options
 
 MS_ACTIVE, MS_COMPLETE = 3, 5                     # MISSION_CURRENT.mission_state
 CRASH_TILT_DEG = 75.0                             # beyond this the vehicle is lost

@@ -13,7 +13,6 @@ the work (measured 2-3x); the vehicles of a fleet are spread over the CPUs. In r
 """
 from __future__ import annotations
 
-import argparse
 import os
 import signal
 import socket
@@ -26,11 +25,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from firmware_py.navigation.commander import READY_TEXT
-from firmware_py.storage.param_table import CONTROLLERS, TABLE as PARAM_TABLE
+from firmware_py.storage.param_table import CONTROLLERS
 from quadsitl_common.lifetime import PARENT_ENV
-from firmware_py.storage.params import parse_setting
-from sitl_plant import airframes
-from sitl_plant import options as plant_options
 
 SIM_PORT, GCS_PORT, API_PORT = 4560, 14550, 14540
 
@@ -285,130 +281,3 @@ class Fleet:
             rows.append(f"{v.instance:>4} {v.sysid:>5}  {v.gcs_master:<26} {'udpin://0.0.0.0:' + str(v.api_port):<24} "
                         f"{v.sim_port:>5}  {v.log}")
         return "\n".join(rows)
-
-
-# ---------------------------------------------------------------------------- CLI
-def add_fleet_args(ap, *, count: bool = True) -> None:
-    """Options of the vehicles, shared by `quadsitl sitl` and `quadsitl fly`."""
-    if count:
-        ap.add_argument("--count", type=int, default=1, help="number of vehicles (instance i: ports + i, sysid i+1)")
-    ap.add_argument("--instance", dest="instance_base", type=int, default=0, metavar="N",
-                    help="first instance number (default 0)")
-    ap.add_argument("--speed", type=_speed, default=None,
-                    help="S x wall clock or 'max' (default: 1 for sitl, max for fly)")
-    ap.add_argument("--realtime", action="store_true", help="wall-clock plant and firmware instead of lockstep")
-    ap.add_argument("--airframe", type=_airframe, default="savs", help="plant airframe preset or JSON path (default savs)")
-    ap.add_argument("--board", choices=("pixhawk", "mega2560"), default="pixhawk")
-    ap.add_argument("--controller", choices=sorted(CONTROLLERS), default=None,
-                    help="lqr (gain table) or ismc; default: what the EEPROM holds (LQR when blank)")
-    ap.add_argument("--seed", type=int, default=0, help="noise seed; vehicle i uses seed + i")
-    ap.add_argument("--wind", type=_wind, default=None, metavar="N,E,D", help="constant wind [m/s NED]")
-    ap.add_argument("--workdir", default=None, help="EEPROM images and logs (default ./sitl-run)")
-    ap.add_argument("--wipe", action="store_true", help="start from erased EEPROMs")
-    ap.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
-                    help="vehicle parameter at boot")
-    ap.add_argument("--no-pin", action="store_true", help="let the OS place the processes")
-    ap.add_argument("--plant-arg", action="append", default=[], help="extra plant option (repeatable)")
-    ap.add_argument("--firmware-arg", action="append", default=[], help="extra firmware option (repeatable)")
-    ap.add_argument("--sim-port-base", type=int, default=None, help=argparse.SUPPRESS)
-    ap.add_argument("--gcs-port-base", type=int, default=None, help="GCS port of the first vehicle (default 14550 + instance)")
-    ap.add_argument("--api-port-base", type=int, default=None, help="API port of the first vehicle (default 14540 + instance)")
-    ap.add_argument("--ready-timeout", type=float, default=120.0, help="seconds to wait for the vehicles to be ready")
-
-
-# the options are checked here with the plant's and firmware's own parsers, so a typo is a
-# usage error (exit 2) before anything starts; the text is passed on as given
-def _wind(text: str) -> str:
-    try:
-        plant_options.floats(3)(text)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"{text!r}: give three finite numbers N,E,D in m/s") from None
-    return text
-
-
-def _param(text: str) -> str:
-    try:
-        parse_setting(text, PARAM_TABLE)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc).removeprefix("--param ")) from None
-    return text
-
-
-def _airframe(text: str) -> str:
-    try:
-        airframes.load(text)
-    except airframes.AirframeError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
-
-
-def _speed(text: str) -> str:
-    plant_options.speed(text)
-    return text
-
-
-def fleet_options(args, *, default_speed: str, workdir: str = "sitl-run") -> FleetOptions:
-    return FleetOptions(count=getattr(args, "count", 1), instance_base=args.instance_base,
-                        speed=args.speed or default_speed, realtime=args.realtime, airframe=args.airframe,
-                        board=args.board, controller=args.controller, seed=args.seed, wind=args.wind,
-                        workdir=Path(args.workdir or workdir), wipe=args.wipe, pin=not args.no_pin,
-                        params=list(args.param), plant_args=list(args.plant_arg),
-                        firmware_args=list(args.firmware_arg), sim_port_base=args.sim_port_base,
-                        gcs_port_base=args.gcs_port_base, api_port_base=args.api_port_base)
-
-
-def run_sitl(args) -> int:
-    """`quadsitl sitl`: start, wait until ready, print how to connect, run until Ctrl-C."""
-    if args.count < 1 or args.count > 50:
-        print("quadsitl sitl: error: --count must be in 1..50", file=sys.stderr)
-        return 2
-    fleet = Fleet(fleet_options(args, default_speed="1"), echo=args.verbose)
-    stop = threading.Event()
-    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        fleet.start()
-        fleet.wait_ready(args.ready_timeout, stop)
-        print(f"quadsitl sitl: {args.count} vehicle{'s' if args.count > 1 else ''} ready "
-              f"({'real time' if args.realtime else 'lockstep, speed ' + fleet.o.speed}); Ctrl-C stops\n"
-              + fleet.table(), flush=True)
-        while not stop.is_set():
-            why = fleet.failure()
-            if why:
-                print(f"quadsitl sitl: error: {why}", file=sys.stderr)
-                return 1
-            stop.wait(0.2)
-        return 0
-    except SitlError as exc:
-        if stop.is_set():                   # Ctrl-C while starting: the children stopped on it too
-            print("quadsitl sitl: interrupted", file=sys.stderr)
-            return 130
-        print(f"quadsitl sitl: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("quadsitl sitl: interrupted", file=sys.stderr)
-        return 130
-    finally:
-        fleet.stop()
-        for s, h in old.items():
-            signal.signal(s, h)
-        print("quadsitl sitl: stopped", file=sys.stderr)
-
-
-def register(sub) -> None:
-    ap = sub.add_parser("sitl", help="start plant + firmware for N vehicles and keep them running",
-                        description=__doc__.split("\n\n")[0])
-    add_fleet_args(ap)
-    ap.add_argument("-v", "--verbose", action="store_true", help="echo the vehicles' logs to the terminal")
-    ap.set_defaults(func=run_sitl)
-
-
-def main(argv=None) -> int:
-    """`quadsitl-sitl` (kept for scripts written against it): the same as `quadsitl sitl`."""
-    ap = argparse.ArgumentParser(prog="quadsitl-sitl")
-    sub = ap.add_subparsers(dest="cmd")
-    register(sub)
-    return run_sitl(sub.choices["sitl"].parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())
