@@ -200,6 +200,10 @@ class Eeprom:
         return replace(report, formatted=True, set_aside_to=where,
                        areas={name: "empty" for name in self.areas})
 
+    def write_time_us(self, n_bytes: int) -> int:
+        """How long writing `n_bytes` takes on this board's memory [us]."""
+        return n_bytes * WRITE_US_PER_BYTE[self.board]
+
     # -- areas ----------------------------------------------------------------------------
     def capacity(self, name: str) -> int:
         """Payload bytes area `name` can hold."""

@@ -289,3 +289,8 @@ def test_area_capacities_per_board():
     capacity = {b: {n: a.capacity for n, a in layout(b).items()} for b in BOARDS}
     assert capacity == {"mega2560": {"params": 304, "gains": 1072, "mission": 560},
                         "pixhawk": {"params": 1008, "gains": 7088}}
+
+
+def test_write_time_is_the_boards_per_byte_time():
+    assert Eeprom(MemoryStorage(BOARDS["mega2560"]), "mega2560").write_time_us(10) == 33000
+    assert Eeprom(MemoryStorage(BOARDS["pixhawk"]), "pixhawk").write_time_us(10) == 0
