@@ -23,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from firmware_py.navigation.commander import READY_TEXT  # noqa: E402
+from quadsitl_common.px4_sitl import READY_TEXT  # noqa: E402
 from gcs_tools import sitl  # noqa: E402
 from tests.conftest import free_udp_port  # noqa: E402
 

@@ -7,12 +7,11 @@ import signal
 import sys
 
 from quadsitl_common.lifetime import exit_with_parent
+from quadsitl_common.px4_sitl import API_LOCAL_PORT, API_PORT, GCS_LOCAL_PORT, GCS_PORT, SIM_PORT
 
 from . import boot
 from .firmware import BootError, Firmware, FirmwareOptions
 from .hal.sitl import UdpGcsLink, UdpRealtimeSimLink, UdpSimLink
-
-SIM_PORT, GCS_REMOTE, GCS_LOCAL, API_REMOTE, API_LOCAL = 4560, 14550, 18570, 14540, 14580
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -25,8 +24,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--board", choices=sorted(boot.BOARDS), default="pixhawk")
     p.add_argument("--instance", type=int, default=0, help="instance i: sysid i+1 and every port + i")
     p.add_argument("--sim-port", type=int, default=None, help=f"plant UDP port (default {SIM_PORT} + i)")
-    p.add_argument("--gcs-port", type=int, default=None, help=f"GCS UDP port we send to (default {GCS_REMOTE} + i)")
-    p.add_argument("--api-port", type=int, default=None, help=f"API UDP port we send to (default {API_REMOTE} + i)")
+    p.add_argument("--gcs-port", type=int, default=None, help=f"GCS UDP port we send to (default {GCS_PORT} + i)")
+    p.add_argument("--api-port", type=int, default=None, help=f"API UDP port we send to (default {API_PORT} + i)")
     p.add_argument("--eeprom", default=None, help="EEPROM image file (default eeprom-<board>-<i>.bin)")
     p.add_argument("--wipe", action="store_true", help="start from an erased EEPROM")
     p.add_argument("--realtime", action="store_true", help="run on the wall clock (plant with --no-lockstep)")
@@ -55,8 +54,8 @@ def main(argv=None) -> int:
     i = args.instance
     opts = options_from_args(args)
     sim_port = args.sim_port if args.sim_port is not None else SIM_PORT + i
-    gcs_port = args.gcs_port if args.gcs_port is not None else GCS_REMOTE + i
-    api_port = args.api_port if args.api_port is not None else API_REMOTE + i
+    gcs_port = args.gcs_port if args.gcs_port is not None else GCS_PORT + i
+    api_port = args.api_port if args.api_port is not None else API_PORT + i
 
     def make_sim(loop_hz, sysid):
         plant = ("127.0.0.1", sim_port)
@@ -99,8 +98,8 @@ def main(argv=None) -> int:
 
 def udp_gcs_links(instance: int, gcs_port: int, api_port: int) -> list[UdpGcsLink]:
     """PX4 SITL's two links: GCS (QGroundControl, MAVProxy) and API (MAVSDK, MAVROS)."""
-    return [UdpGcsLink("gcs", ("127.0.0.1", GCS_LOCAL + instance), ("127.0.0.1", gcs_port)),
-            UdpGcsLink("api", ("127.0.0.1", API_LOCAL + instance), ("127.0.0.1", api_port))]
+    return [UdpGcsLink("gcs", ("127.0.0.1", GCS_LOCAL_PORT + instance), ("127.0.0.1", gcs_port)),
+            UdpGcsLink("api", ("127.0.0.1", API_LOCAL_PORT + instance), ("127.0.0.1", api_port))]
 
 
 def reboot(argv, links, say) -> None:

@@ -23,8 +23,8 @@ from pathlib import Path
 from firmware_py import __main__ as firmware_cli
 from firmware_py.firmware import BootError, Firmware, preload_mission
 from firmware_py.hal.inprocess import InProcessSimLink
-from firmware_py.navigation.commander import READY_TEXT
 from firmware_py.storage.mission_store import MissionItem, MissionStoreError
+from quadsitl_common.px4_sitl import API_PORT, GCS_PORT, READY_TEXT
 from sitl_plant import __main__ as plant_cli
 from sitl_plant import truth_log
 from sitl_plant.sim_protocol import SimProtocol
@@ -81,8 +81,8 @@ class InProcessVehicle:
         fargs = firmware_cli.build_parser().parse_args(["--instance", str(instance), *eeprom, *firmware_args])
         gcs = fargs.gcs_port if gcs_port is None and fargs.gcs_port is not None else gcs_port
         api = fargs.api_port if api_port is None and fargs.api_port is not None else api_port
-        gcs = firmware_cli.GCS_REMOTE + instance if gcs is None else gcs
-        api = firmware_cli.API_REMOTE + instance if api is None else api
+        gcs = GCS_PORT + instance if gcs is None else gcs
+        api = API_PORT + instance if api is None else api
         self.gcs_port, self.api_port = gcs, api
         self.ready = threading.Event()
         self.link: InProcessSimLink | None = None

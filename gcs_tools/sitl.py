@@ -24,11 +24,9 @@ from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from firmware_py.navigation.commander import READY_TEXT
 from firmware_py.storage.param_table import CONTROLLERS
 from quadsitl_common.lifetime import PARENT_ENV
-
-SIM_PORT, GCS_PORT, API_PORT = 4560, 14550, 14540
+from quadsitl_common.px4_sitl import API_PORT, GCS_PORT, READY_TEXT, SIM_PORT
 
 
 class SitlError(RuntimeError):

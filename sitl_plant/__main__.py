@@ -11,6 +11,7 @@ import sys
 import time
 
 from quadsitl_common.lifetime import exit_with_parent
+from quadsitl_common.px4_sitl import SIM_PORT
 
 from . import airframes
 from .environment.wind import Wind, parse_steps
@@ -21,7 +22,6 @@ from .options import floats, speed
 from .plant import DEFAULT_HOME, InitialState, Plant
 from .truth_log import TruthLog
 
-SIM_PORT = 4560
 
 
 class OneLineParser(argparse.ArgumentParser):

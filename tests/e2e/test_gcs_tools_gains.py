@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from firmware_py.navigation.commander import READY_TEXT
+from quadsitl_common.px4_sitl import READY_TEXT
 from firmware_py.storage.gains import decode_table, encode_table
 from gcs_tools.link import Link, M
 from tests.e2e.sitl_run import Sitl
