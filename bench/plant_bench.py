@@ -10,7 +10,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sitl_plant.motor import voltage_to_pwm_us  # noqa: E402
+from quadsitl_common.esc import volts_to_pulse_us  # noqa: E402
 from sitl_plant.plant import InitialState, Plant  # noqa: E402
 from tests.conftest import free_udp_port  # noqa: E402
 from tests.e2e.fake_firmware import FakeFirmware  # noqa: E402
@@ -21,7 +21,7 @@ TARGET_US = 20.0     # what the in-process runner's 50x real time needs of the p
 def plant_cost_us(substeps: int, integrator: str, periods: int = 8000) -> float:
     p = Plant("savs", substeps=substeps, integrator=integrator, seed=1,
               initial=InitialState(pos_ned_m=(0, 0, -10)))
-    pwm = [voltage_to_pwm_us(2.852)] * 4
+    pwm = [volts_to_pulse_us(2.852)] * 4
     best = float("inf")
     for _ in range(3):                       # best of 3: the machines are shared
         t0 = time.perf_counter()
@@ -42,7 +42,7 @@ def lockstep_rate(pin: bool, sim_s: float = 10.0) -> float:
     try:
         ff = FakeFirmware(port)
         ff.connect()
-        pwm = [voltage_to_pwm_us(2.852)] * 4
+        pwm = [volts_to_pulse_us(2.852)] * 4
         steps, t0 = 0, time.perf_counter()
         while True:
             try:

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quadsitl_common.esc import V_MAX, V_MIN
+
 GRAVITY_M_S2 = 9.80665
 FULL_STATE = ("X", "Y", "Z", "phi", "theta", "psi", "U", "V", "W", "P", "Q", "R")
 ATTITUDE_STATE = ("phi", "theta", "psi", "P", "Q", "R")
-V_MIN, V_MAX = 0.0, 5.0          # ESC input range of the seed
 
 
 @dataclass(frozen=True)

@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 from pymavlink import mavutil
 
+from quadsitl_common.esc import pulse_us_to_volts
 from quadsitl_common.geodesy import EARTH_RADIUS_M, geodetic_to_ned
-from sitl_plant.motor import pwm_us_to_voltage
 
 from .link import is_autopilot_heartbeat
 
@@ -257,11 +257,11 @@ class FlightLog:
         """SERVO_OUTPUT_RAW: pwm{i}_us and voltage{i}_v for motors 1-4 (seed numbering).
 
         The voltage is what the ESC reads from the pulse, V = (pwm - 750)/250 above 1000 us
-        (Velosa 2011 eq. 6.62 inverse, ``sitl_plant.motor.pwm_us_to_voltage``)."""
+        (Velosa 2011 eq. 6.62 inverse, ``quadsitl_common.esc.pulse_us_to_volts``)."""
         s = self.get("SERVO_OUTPUT_RAW")
         if s is None:
             return None
-        to_v = np.vectorize(pwm_us_to_voltage, otypes=[float])
+        to_v = np.vectorize(pulse_us_to_volts, otypes=[float])
         cols = {}
         for i in range(1, MOTORS + 1):
             pwm = s[f"servo{i}_raw"].astype(float)

@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import math
 
-from .motor import voltage_to_pwm_us
+from quadsitl_common.esc import volts_to_pulse_us
+
 from .plant import Plant
 
-HOVER_PWM = voltage_to_pwm_us(2.852)          # seed 001 eq. 6.62 at the hover voltage
+HOVER_PWM = volts_to_pulse_us(2.852)          # seed 001 eq. 6.62 at the hover voltage
 
 
 def pulse_sequence(t_s: float) -> list[float]:

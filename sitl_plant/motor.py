@@ -1,8 +1,8 @@
 """ESC + motor + propeller models (Velosa 2011, section 3.3).
 
-An ESC turns a pulse width into the control voltage of the seed (inverse of
-eq. 6.62), a motor model turns that voltage into thrust, and a first-order lag
-stands for the rotor's spin-up. Two motor models, chosen per airframe:
+An ESC turns a pulse width into the control voltage of the seed (inverse of eq. 6.62,
+``quadsitl_common.esc.pulse_us_to_volts``), a motor model turns that voltage into thrust,
+and a first-order lag stands for the rotor's spin-up. Two motor models, chosen per airframe:
 
 * ``bench_fit``: F_i = (c_i V_i - V0_i) g (eq. 3.44) with V the ESC input in
   [0, 5] V, zero in the dead zone c_i V_i <= V0_i and saturated at
@@ -20,25 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-PWM_MIN_US = 1000.0
-PWM_MAX_US = 2000.0
-ESC_V_MAX = 5.0
-
-
-def voltage_to_pwm_us(voltage_v: float) -> float:
-    """Velosa 2011 eq. 6.62: T_on = 1000 us for V <= 1, 250 V + 750 for 1 < V <= 5."""
-    v = min(max(voltage_v, 0.0), ESC_V_MAX)
-    return PWM_MIN_US if v <= 1.0 else 250.0 * v + 750.0
-
-
-def pwm_us_to_voltage(pwm_us: float) -> float:
-    """ESC side of eq. 6.62: pulse width -> control voltage in [1, 5] (1000 us reads as 1 V,
-    which is below every motor's dead zone, so the motor is stopped)."""
-    # min(max(pwm_us, PWM_MIN_US), PWM_MAX_US) without the calls (this runs 4 times a period)
-    p = PWM_MIN_US if PWM_MIN_US > pwm_us else pwm_us
-    if PWM_MAX_US < p:
-        p = PWM_MAX_US
-    return (p - 750.0) / 250.0
+from quadsitl_common.esc import V_MAX
 
 
 @dataclass(frozen=True)
@@ -87,7 +69,7 @@ class SquareLawMotor:
         self.k_thrust = prop.k_thrust
 
     def thrust_n(self, esc_v: float, pack_v: float) -> float:
-        throttle = min(max((esc_v - 1.0) / (ESC_V_MAX - 1.0), 0.0), 1.0)
+        throttle = min(max((esc_v - 1.0) / (V_MAX - 1.0), 0.0), 1.0)
         vm = throttle * pack_v
         if vm <= self.v0:
             return 0.0

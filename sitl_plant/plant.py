@@ -20,12 +20,13 @@ from .environment.atmosphere import GRAVITY_M_S2, density_kg_m3
 from .environment.wind import Wind
 from .frame import Mixer, get_frame
 from .integrators import fuse, get_integrator
-from .motor import (BenchFitMotor, PropellerData, SquareLawMotor, electrical_power_w, lag_factor,
-                    pwm_us_to_voltage)
-from .rigid_body import (BodyInputs, RigidBody, euler_from_quat, quat_from_euler, rates, rates_calm, rotate_body_to_ned,
+from .motor import BenchFitMotor, PropellerData, SquareLawMotor, electrical_power_w, lag_factor
+from .rigid_body import (BodyInputs, RigidBody, rates, rates_calm, rotate_body_to_ned,
                          rotate_ned_to_body, still_air)
 from .sensors.baro import Barometer
+from quadsitl_common.esc import pulse_us_to_volts
 from quadsitl_common.geodesy import ned_to_geodetic
+from quadsitl_common.rotations import euler_from_quat, quat_from_euler
 
 from .sensors.gps import Gps, GpsFix
 from .sensors.imu import ImuAxis3
@@ -180,10 +181,10 @@ class Plant:
         else:
             v0, v1, v2, v3 = [None if pack.empty else pack.voltage_v for pack in packs]
         m0, m1, m2, m3 = self.motors
-        c0 = 0.0 if v0 is None else m0.thrust_n(pwm_us_to_voltage(pwm[0]), v0)
-        c1 = 0.0 if v1 is None else m1.thrust_n(pwm_us_to_voltage(pwm[1]), v1)
-        c2 = 0.0 if v2 is None else m2.thrust_n(pwm_us_to_voltage(pwm[2]), v2)
-        c3 = 0.0 if v3 is None else m3.thrust_n(pwm_us_to_voltage(pwm[3]), v3)
+        c0 = 0.0 if v0 is None else m0.thrust_n(pulse_us_to_volts(pwm[0]), v0)
+        c1 = 0.0 if v1 is None else m1.thrust_n(pulse_us_to_volts(pwm[1]), v1)
+        c2 = 0.0 if v2 is None else m2.thrust_n(pulse_us_to_volts(pwm[2]), v2)
+        c3 = 0.0 if v3 is None else m3.thrust_n(pulse_us_to_volts(pwm[3]), v3)
 
         lag = self.lag
         (ax0, ay0, az0, ah0, ik0), (ax1, ay1, az1, ah1, ik1), (ax2, ay2, az2, ah2, ik2), \

@@ -231,28 +231,6 @@ class RigidBody:
         ]
 
 
-def quat_from_euler(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
-    """Z-Y-X Euler angles [rad] -> q_wxyz (body->NED)."""
-    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
-    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
-    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
-    return (cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy)
-
-
-def euler_from_quat(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
-    """q_wxyz -> Z-Y-X Euler angles (phi, theta, psi) [rad]."""
-    phi = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
-    s = 2 * (qw * qy - qz * qx)
-    s = s if s < 1.0 else 1.0                      # max(-1.0, min(1.0, s)) without the calls
-    s = s if s > -1.0 else -1.0
-    theta = math.asin(s)
-    psi = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-    return phi, theta, psi
-
-
 def rotate_body_to_ned(q_wxyz, vec_frd):
     """Rotate a body-frame vector into NED."""
     q0, q1, q2, q3 = q_wxyz

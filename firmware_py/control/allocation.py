@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import V_MAX, VehicleModel
+from quadsitl_common.esc import V_MAX
+
+from ..model import VehicleModel
 from .common import ControlOutput, all_finite
 
 

@@ -1,10 +1,8 @@
-"""Small pieces shared by the control laws: the output record, angle wrap, switching functions."""
+"""Small pieces shared by the control laws: the output record, switching functions, the idle law."""
 from __future__ import annotations
 
 import math
 from typing import Callable, NamedTuple
-
-TWO_PI = 2.0 * math.pi
 
 
 class ControlOutput(NamedTuple):
@@ -18,11 +16,6 @@ class ControlOutput(NamedTuple):
     volts_v: tuple[float, float, float, float]
     saturated: bool
     nonfinite: bool
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """Wrap to [-pi, pi]."""
-    return math.remainder(angle_rad, TWO_PI)
 
 
 def sgn(x: float) -> float:

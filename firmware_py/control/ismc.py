@@ -59,10 +59,13 @@ from __future__ import annotations
 
 import math
 
+from quadsitl_common.esc import V_MIN
+from quadsitl_common.rotations import wrap_pi
+
 from ..messages import Reference, StateEstimate
-from ..model import V_MIN, VehicleModel
+from ..model import VehicleModel
 from .allocation import PlusAllocator
-from .common import ControlOutput, all_finite, get_switching, wrap_pi
+from .common import ControlOutput, all_finite, get_switching
 
 DEG = math.pi / 180.0
 

@@ -1,11 +1,9 @@
 """Firmware side of Velosa 2011 eq. 6.62: ESC command voltage -> pulse width.
 
-    T_on = 1000 us            for V <= 1 V
-    T_on = 250 V + 750 us     for 1 < V <= 5 V      (V clamped to [0, 5] first)
-
-then clamped to [PWM_MIN, PWM_MAX] (parameters); while disarmed every output is
+Eq. 6.62 itself is ``quadsitl_common.esc.volts_to_pulse_us`` (shared with the plant's ESC);
+its pulse is then clamped to [PWM_MIN, PWM_MAX] (parameters); while disarmed every output is
 PWM_DISARMED (1000 us: the ESC reads 1 V, below every motor's dead zone). The
-plant's ESC model (sitl_plant.motor.pwm_us_to_voltage) inverts the same mapping.
+plant's ESC model (quadsitl_common.esc.pulse_us_to_volts) inverts the same mapping.
 The seed's text also mentions an Arduino map() of [0, 5] V onto [1000, 2000] us;
 eq. 6.62 is what is implemented (control_spec.md A9).
 """
@@ -14,16 +12,9 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-V_MIN, V_MAX = 0.0, 5.0
+from quadsitl_common.esc import volts_to_pulse_us
+
 PWM_DISARMED_US = 1000.0
-
-
-def volts_to_pulse_us(voltage_v: float) -> float:
-    """Eq. 6.62 alone (no parameter clamp); a non-finite voltage reads as 0 V."""
-    if not math.isfinite(voltage_v):
-        return 1000.0
-    v = min(max(voltage_v, V_MIN), V_MAX)
-    return 1000.0 if v <= 1.0 else 250.0 * v + 750.0
 
 
 class PwmMapper:

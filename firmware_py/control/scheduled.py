@@ -46,9 +46,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from quadsitl_common.esc import V_MAX, V_MIN
+from quadsitl_common.rotations import wrap_pi
+
 from ..messages import Reference, StateEstimate
-from ..model import V_MAX, V_MIN, VehicleModel
-from .common import ControlOutput, all_finite, wrap_pi
+from ..model import VehicleModel
+from .common import ControlOutput, all_finite
 from .design.entry import GainEntry
 from .gramian_plan import GramianPlanner, Plan
 

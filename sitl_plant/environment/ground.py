@@ -7,7 +7,9 @@ roll and pitch level, heading kept.
 """
 from __future__ import annotations
 
-from ..rigid_body import euler_from_quat, quat_from_euler, rotate_body_to_ned, rotate_ned_to_body
+from quadsitl_common.rotations import euler_from_quat, quat_from_euler
+
+from ..rigid_body import rotate_body_to_ned, rotate_ned_to_body
 
 
 def constrain(x: list[float], lifting: bool) -> bool:

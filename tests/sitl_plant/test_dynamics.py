@@ -3,12 +3,13 @@ import math
 
 import pytest
 
+from quadsitl_common.esc import pulse_us_to_volts, volts_to_pulse_us
+from quadsitl_common.rotations import euler_from_quat, quat_from_euler
 from sitl_plant import airframes
-from sitl_plant.motor import voltage_to_pwm_us, pwm_us_to_voltage
 from sitl_plant.plant import InitialState, Plant
-from sitl_plant.rigid_body import RigidBody, euler_from_quat, quat_from_euler
+from sitl_plant.rigid_body import RigidBody
 
-HOVER_PWM = voltage_to_pwm_us(2.852)   # seed 001 eq. 6.62 at the hover voltage (eq. 5.5)
+HOVER_PWM = volts_to_pulse_us(2.852)   # seed 001 eq. 6.62 at the hover voltage (eq. 5.5)
 
 
 def quiet_plant(**kw):
@@ -18,13 +19,13 @@ def quiet_plant(**kw):
 
 
 def test_eq_6_62_and_its_inverse():
-    assert voltage_to_pwm_us(0.5) == 1000.0
-    assert voltage_to_pwm_us(1.0) == 1000.0
-    assert voltage_to_pwm_us(5.0) == 2000.0
-    assert voltage_to_pwm_us(7.0) == 2000.0
+    assert volts_to_pulse_us(0.5) == 1000.0
+    assert volts_to_pulse_us(1.0) == 1000.0
+    assert volts_to_pulse_us(5.0) == 2000.0
+    assert volts_to_pulse_us(7.0) == 2000.0
     assert HOVER_PWM == pytest.approx(1463.0)
     for v in (1.5, 2.852, 4.2, 5.0):
-        assert pwm_us_to_voltage(voltage_to_pwm_us(v)) == pytest.approx(v)
+        assert pulse_us_to_volts(volts_to_pulse_us(v)) == pytest.approx(v)
 
 
 def test_hover_pwm_holds_vertical_acceleration_near_zero():
@@ -115,11 +116,11 @@ def test_square_law_motor_hovers_and_sags_with_the_pack():
     p = Plant(af, sensor_noise=False, motor_lag=False, initial=InitialState(pos_ned_m=(0, 0, -50)))
     thrusts = {}
     for pwm in (1300, 1850, 1950, 2000):
-        thrusts[pwm] = p.motors[0].thrust_n(pwm_us_to_voltage(pwm), 12.0)
+        thrusts[pwm] = p.motors[0].thrust_n(pulse_us_to_volts(pwm), 12.0)
     assert thrusts[1300] == 0.0                 # 0.3 x 12 V is inside the 9 V dead zone (eq. 3.39)
     assert 0 < thrusts[1850] < thrusts[1950] < thrusts[2000]
     assert thrusts[2000] == pytest.approx(p.motors[0].k_thrust * (6000 * 2 * math.pi / 60) ** 2)
-    assert p.motors[0].thrust_n(pwm_us_to_voltage(1950), 11.0) < thrusts[1950]
+    assert p.motors[0].thrust_n(pulse_us_to_volts(1950), 11.0) < thrusts[1950]
     weight_share = 0.54 * 9.80665 / 4
     assert thrusts[1850] < weight_share < thrusts[2000]
 

@@ -3,10 +3,10 @@ import pytest
 
 from sitl_plant import airframes
 from sitl_plant.environment.wind import Wind, parse_steps
-from sitl_plant.motor import voltage_to_pwm_us
+from quadsitl_common.esc import volts_to_pulse_us
 from sitl_plant.plant import InitialState, Plant
 
-HOVER = voltage_to_pwm_us(2.852)
+HOVER = volts_to_pulse_us(2.852)
 
 
 def hover_for(p, seconds):

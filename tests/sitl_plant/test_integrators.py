@@ -114,7 +114,7 @@ def test_the_plant_flies_the_generic_integrators_trajectory_to_the_bit(integrato
     """Take-off, a gusty climb, rotors stopped in the air, a fall back to the ground: the plant's
     fused steps (calm and full) against the list-based integrator on the same derivative."""
     from sitl_plant.environment.wind import Step, Wind
-    from sitl_plant.motor import voltage_to_pwm_us
+    from quadsitl_common.esc import volts_to_pulse_us
     from sitl_plant.plant import Plant
 
     def plant():
@@ -129,7 +129,7 @@ def test_the_plant_flies_the_generic_integrators_trajectory_to_the_bit(integrato
     landed = False
     for k in range(2400):
         volts = 1.0 if k < 40 else 3.4 if k < 400 else 1.0
-        pwm = [voltage_to_pwm_us(volts + 0.02 * i) for i in range(4)]
+        pwm = [volts_to_pulse_us(volts + 0.02 * i) for i in range(4)]
         for p in (fast, slow):
             p.advance(pwm, armed=not 600 <= k < 650)
         assert bits(fast.x) == bits(slow.x)

@@ -3,10 +3,11 @@ import math
 
 import pytest
 
-from firmware_py.control.common import sat, sgn, wrap_pi
+from firmware_py.control.common import sat, sgn
 from firmware_py.control.ismc import Ismc
 from firmware_py.messages import Reference, StateEstimate
 from firmware_py.model import DEFAULT_MODEL
+from quadsitl_common.rotations import wrap_pi
 from tests.firmware_py.control.estimates import REF, est
 
 HOVER = DEFAULT_MODEL.hover_volts()

@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from firmware_py.control.pwm import PwmMapper, volts_to_pulse_us
-from sitl_plant.motor import pwm_us_to_voltage
+from firmware_py.control.pwm import PwmMapper
+from quadsitl_common.esc import pulse_us_to_volts, volts_to_pulse_us
 
 
 @pytest.mark.parametrize("volts, pulse", [(-1.0, 1000.0), (0.0, 1000.0), (0.5, 1000.0), (1.0, 1000.0),
@@ -16,7 +16,7 @@ def test_eq_6_62(volts, pulse):
 
 def test_the_plant_esc_reads_back_the_same_voltage():
     for v in (1.5, 2.852, 3.3, 5.0):
-        assert pwm_us_to_voltage(volts_to_pulse_us(v)) == pytest.approx(v)
+        assert pulse_us_to_volts(volts_to_pulse_us(v)) == pytest.approx(v)
 
 
 def test_parameter_limits_clamp_the_pulse():

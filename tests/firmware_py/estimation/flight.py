@@ -18,7 +18,7 @@ from firmware_py.messages import BaroSample, GpsSample, ImuSample, MagSample, Se
 from firmware_py.model import DEFAULT_MODEL, VehicleModel
 from quadsitl_common.geodesy import geodetic_to_ned
 from sitl_plant import airframes
-from sitl_plant.motor import voltage_to_pwm_us
+from quadsitl_common.esc import volts_to_pulse_us
 from sitl_plant.plant import BARO_BITS, MAG_BITS, Plant, SensorSample
 
 G = DEFAULT_MODEL.g
@@ -254,7 +254,7 @@ def fly(estimator=None, *, seed: int = 7, duration_s: float = 60.0, overrides=No
         pos.append(tr.pos_ned_m); vel.append(tr.vel_ned_m_s); eul.append(tr.euler_rad)
         rates.append(tr.rates_frd_rad_s); air.append(not tr.on_ground)
         u = ctrl.volts(tr, t, dt, ref)
-        plant.advance([voltage_to_pwm_us(v) for v in u])
+        plant.advance([volts_to_pulse_us(v) for v in u])
         u_prev = u
     return Flight(tuple(plant.home), np.array(t_s), frames, u_list, np.array(pos), np.array(vel),
                   np.array(eul), np.array(rates), np.array(air), est)
