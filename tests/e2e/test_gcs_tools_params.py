@@ -5,7 +5,7 @@ import argparse
 import pytest
 
 from firmware_py.storage.param_table import TABLE
-from gcs_tools import params
+from gcs_tools import param_cli
 from tests.e2e.sitl_run import Sitl
 
 
@@ -24,7 +24,7 @@ def quadsitl(vehicle, capsys):
     def run(*argv):
         ap = argparse.ArgumentParser(prog="quadsitl")
         sub = ap.add_subparsers(dest="cmd", required=True)
-        params.register(sub)
+        param_cli.register(sub)
         args = ap.parse_args(["param", *argv, "--master", f"udpin:127.0.0.1:{vehicle.gcs_port}", "--timeout", "30"])
         code = args.func(args)
         out = capsys.readouterr()
