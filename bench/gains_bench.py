@@ -26,7 +26,8 @@ from firmware_py.control.scheduled import ScheduledStateFeedback  # noqa: E402
 from firmware_py.hal.storage import MemoryStorage  # noqa: E402
 from firmware_py.messages import Reference, StateEstimate  # noqa: E402
 from firmware_py.model import DEFAULT_MODEL  # noqa: E402
-from firmware_py.storage.eeprom import BOARDS, Eeprom  # noqa: E402
+from firmware_py.storage.boards import BOARDS  # noqa: E402
+from firmware_py.storage.eeprom import Eeprom  # noqa: E402
 from firmware_py.storage.gains import decode_table, encode_table  # noqa: E402
 
 LOOP_HZ = 400
@@ -110,7 +111,7 @@ def print_codec(seed4) -> None:
         assert len(decode_table(data)) == len(entries)
         enc = _us_per_call(lambda: encode_table(entries), 2000)
         dec = _us_per_call(lambda: decode_table(data), 2000)
-        cap = Eeprom(MemoryStorage(BOARDS[board]), board).capacity("gains")
+        cap = Eeprom(MemoryStorage(BOARDS[board].storage_bytes), board).capacity("gains")
         print(f"  {label:20s}: {len(data):5d} bytes ({len(data) / cap:4.0%} of the {board} gains area, "
               f"{cap} B); encode {enc:6.1f} us, decode {dec:6.1f} us "
               f"({enc / len(entries):5.1f} / {dec / len(entries):5.1f} us per entry)")

@@ -9,9 +9,9 @@ import sys
 from quadsitl_common.lifetime import exit_with_parent
 from quadsitl_common.px4_sitl import API_LOCAL_PORT, API_PORT, GCS_LOCAL_PORT, GCS_PORT, SIM_PORT
 
-from . import boot
 from .firmware import BootError, Firmware, FirmwareOptions
 from .hal.sitl import UdpGcsLink, UdpRealtimeSimLink, UdpSimLink
+from .storage.boards import BOARDS
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -21,7 +21,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     p = OneLineParser(prog="python -m firmware_py", description=__doc__)
-    p.add_argument("--board", choices=sorted(boot.BOARDS), default="pixhawk")
+    p.add_argument("--board", choices=sorted(BOARDS), default="pixhawk")
     p.add_argument("--instance", type=int, default=0, help="instance i: sysid i+1 and every port + i")
     p.add_argument("--sim-port", type=int, default=None, help=f"plant UDP port (default {SIM_PORT} + i)")
     p.add_argument("--gcs-port", type=int, default=None, help=f"GCS UDP port we send to (default {GCS_PORT} + i)")
@@ -79,7 +79,7 @@ def main(argv=None) -> int:
         sim.stop_requested = True
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
-    say(f"{boot.BOARDS[args.board].name} board, {fw.loop_hz} Hz loop, sysid {fw.system_id}, "
+    say(f"{BOARDS[args.board].name} board, {fw.loop_hz} Hz loop, sysid {fw.system_id}, "
         f"{'real time' if args.realtime else 'lockstep'}; plant at udp 127.0.0.1:{sim_port}, "
         f"GCS {gcs_port}, API {api_port}")
     frame = sim.wait_frame()

@@ -7,29 +7,16 @@ firmware carries on with defaults, so a wiped or damaged EEPROM still flies.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from .control.design.entry import MODELS, GainEntry
 from .control.pwm import PwmMapper
 from .model import VehicleModel
+from .storage.boards import Board
 from .storage.eeprom import AreaTooSmall, Eeprom
 from .storage.gains import GainTableError, decode_table, encode_table, load_table, store_table
 from .storage.mission_store import DatamanStore, EepromMissionStore
 from .storage.param_table import CTRL_ISMC, TABLE
 from .storage.params import ParamStore, parse_setting
-
-
-@dataclass(frozen=True)
-class Board:
-    name: str
-    storage_bytes: int
-    default_loop_hz: int
-
-
-BOARDS = {
-    "pixhawk": Board("pixhawk", 16384, 400),     # FMU FRAM area
-    "mega2560": Board("mega2560", 4096, 200),    # ATmega2560 EEPROM, a slower loop
-}
 
 
 def mount_storage(storage, board: Board, set_aside, say) -> Eeprom:
@@ -226,18 +213,13 @@ def build_pwm(params: ParamStore) -> PwmMapper:
 
 
 # --- mission store (storage/mission_store.py, gcs/missions.py) ---
-def missions_in_eeprom(eeprom: Eeprom) -> bool:
-    """mega2560: the mission is an EEPROM area; pixhawk: it lives in a dataman store, as in PX4."""
-    return "mission" in eeprom.areas
-
-
 def build_missions(eeprom: Eeprom, dataman_storage, *, system_id: int, notify, say):
     """The mission service over the board's store (`dataman_storage` unused when the EEPROM has it).
 
     A corrupt store leaves `load_problem` set (the caller announces it) and no mission.
     """
     from .gcs.missions import MissionService
-    store = EepromMissionStore(eeprom) if missions_in_eeprom(eeprom) else \
+    store = EepromMissionStore(eeprom) if eeprom.profile.missions_in_eeprom else \
         DatamanStore(dataman_storage, eeprom.board)
     missions = MissionService(store, system_id=system_id, notify=notify)
     if missions.mission:

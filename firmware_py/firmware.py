@@ -17,6 +17,7 @@ from .hal.sitl import MonotonicTimer
 from .hal.storage import FileStorage, StorageFileMismatch, move_aside
 from .navigation.commander import Commander
 from .scheduler import SchedulerError, Task
+from .storage.boards import BOARDS
 from .storage.mission_store import dataman_bytes
 from .vehicle import Vehicle
 
@@ -39,7 +40,7 @@ class FirmwareOptions:
 
     @property
     def eeprom_path(self) -> str:
-        return self.eeprom or f"eeprom-{boot.BOARDS[self.board].name}-{self.instance}.bin"
+        return self.eeprom or f"eeprom-{BOARDS[self.board].name}-{self.instance}.bin"
 
 
 def open_dataman(path: str, wipe: bool, say) -> FileStorage:
@@ -56,7 +57,7 @@ def open_dataman(path: str, wipe: bool, say) -> FileStorage:
 
 
 def open_storage(opts: FirmwareOptions, say) -> FileStorage:
-    board, path = boot.BOARDS[opts.board], opts.eeprom_path
+    board, path = BOARDS[opts.board], opts.eeprom_path
     if opts.wipe and (moved := move_aside(path)):
         say(f"--wipe: old EEPROM kept as {moved}")
     try:
@@ -72,10 +73,10 @@ def preload_mission(opts: FirmwareOptions, items, say) -> None:
     """Store a mission in the vehicle's board storage before it boots (as if uploaded earlier):
     the in-process runner's way to fly a mission without a ground station. --wipe applies."""
     from .storage.mission_store import DatamanStore, EepromMissionStore
-    board = boot.BOARDS[opts.board]
+    board = BOARDS[opts.board]
     storage = open_storage(opts, say)
     eeprom = boot.mount_storage(storage, board, storage.set_aside, say)
-    if boot.missions_in_eeprom(eeprom):
+    if board.missions_in_eeprom:
         EepromMissionStore(eeprom).save(items)
     else:
         dataman = open_dataman(f"{opts.eeprom_path}.dataman", opts.wipe, say)
@@ -95,7 +96,7 @@ class Firmware:
                  say: Callable[[str], None], log: Callable[[str], None]):
         if not 0 <= opts.instance <= 200:
             raise BootError("--instance must be in 0..200")
-        board = boot.BOARDS[opts.board]
+        board = BOARDS[opts.board]
         try:
             schedule = parse_schedule(opts.commands)
         except ValueError as exc:
@@ -104,7 +105,7 @@ class Firmware:
         self.storage = storage = open_storage(opts, say)
         eeprom = boot.mount_storage(storage, board, storage.set_aside, say)
         # pixhawk keeps missions in <eeprom>.dataman (mega2560: in the EEPROM)
-        dataman = None if boot.missions_in_eeprom(eeprom) else \
+        dataman = None if board.missions_in_eeprom else \
             open_dataman(f"{opts.eeprom_path}.dataman", opts.wipe, say)
         self.params = params = boot.load_params(eeprom, say, defaults={"MAV_SYS_ID": opts.instance + 1})
         try:

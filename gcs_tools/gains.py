@@ -35,7 +35,8 @@ from firmware_py.control.design.entry import INPUTS, METHODS, MODELS, GainEntry
 from firmware_py.control.design.table import design_table, stability_margin
 from firmware_py.hal.storage import FileStorage, MemoryStorage, StorageFileMismatch
 from firmware_py.model import VehicleModel
-from firmware_py.storage.eeprom import BOARDS, AreaTooSmall, Eeprom
+from firmware_py.storage.boards import BOARDS
+from firmware_py.storage.eeprom import AreaTooSmall, Eeprom
 from firmware_py.storage.gain_file import GAINS_PATH
 from firmware_py.storage.gains import GainTableError, check_fits, decode_table, encode_table, store_table
 from firmware_py.storage.param_table import TABLE
@@ -59,7 +60,7 @@ OPTION_METHODS = {"tau": ("batz-kleinman", "gramian"), "q_diag": ("lqr", "dlqr",
                   "lam": ("elkrief", "bar-shalom"), "dt": ("dlqr", "lqi")}
 OPTION_NAMES = {"tau": "--tau", "q_diag": "--q-diag", "r_diag": "--r-diag", "m_diag": "--m-diag",
                 "lam": "--lambda", "dt": "--dt"}
-LOOP_RATES = {b.default_loop_hz: name for name, b in boot.BOARDS.items()}    # 400 pixhawk, 200 mega2560
+LOOP_RATES = {b.default_loop_hz: name for name, b in BOARDS.items()}    # 400 pixhawk, 200 mega2560
 DEFAULT_DT_S = inspect.signature(design_table).parameters["dt"].default     # the 400 Hz loop
 
 
@@ -93,7 +94,7 @@ def vehicle_for(name: str) -> tuple[VehicleModel, str]:
         af = airframes.load(name)
     except airframes.AirframeError as exc:
         raise _Fail(str(exc)) from None
-    params = ParamStore(TABLE, Eeprom(MemoryStorage(BOARDS["pixhawk"]), "pixhawk"))
+    params = ParamStore(TABLE, Eeprom(MemoryStorage(BOARDS["pixhawk"].storage_bytes), "pixhawk"))
     for pname, value in airframe_params(af).items():
         ok, why = params.set(pname, value)
         if not ok:
@@ -227,7 +228,7 @@ def run_write(args) -> int:
     data, _ = fmt.read_table_bytes(args.file)
     entries = fmt.decode_entries(data, str(args.file))
     try:
-        storage = FileStorage(args.eeprom, BOARDS[args.board])
+        storage = FileStorage(args.eeprom, BOARDS[args.board].storage_bytes)
     except StorageFileMismatch as exc:
         raise _Fail(f"{exc} (not a {args.board} image; nothing written)") from None
     eeprom = Eeprom(storage, args.board)
@@ -267,7 +268,7 @@ def _firmware_check(eeprom: Eeprom, board: str, entries: list[GainEntry]) -> str
     params = ParamStore(TABLE, eeprom)
     params.load()
     loop_hz = params.get("SCHED_LOOP_RATE") if not params.is_default("SCHED_LOOP_RATE") \
-        else boot.BOARDS[board].default_loop_hz
+        else BOARDS[board].default_loop_hz
     return boot.validate_gain_table(entries, boot.vehicle_model(params), loop_hz)
 
 

@@ -28,7 +28,8 @@ import numpy as np
 from firmware_py.control.design import methods
 from firmware_py.control.design.entry import INPUTS, MODELS, GainEntry
 from firmware_py.hal.storage import MemoryStorage
-from firmware_py.storage.eeprom import BOARDS, MAGIC as IMAGE_MAGIC, Eeprom
+from firmware_py.storage.boards import BOARDS
+from firmware_py.storage.eeprom import MAGIC as IMAGE_MAGIC, Eeprom
 from firmware_py.storage.gains import GainTableError, decode_table
 
 GAINS_AREA = "gains"         # the Eeprom area the firmware keeps the table in
@@ -262,7 +263,7 @@ def fits_text(needed: int, capacities: dict[str, int]) -> str:
 # --------------------------------------------------------------------------- files
 def board_capacities() -> dict[str, int]:
     """Payload bytes of each board's gains area."""
-    return {b: Eeprom(MemoryStorage(size), b).capacity(GAINS_AREA) for b, size in BOARDS.items()}
+    return {b: Eeprom(MemoryStorage(row.storage_bytes), b).capacity(GAINS_AREA) for b, row in BOARDS.items()}
 
 
 def read_table_bytes(path: str | Path) -> tuple[bytes, str]:
@@ -274,7 +275,7 @@ def read_table_bytes(path: str | Path) -> tuple[bytes, str]:
         raise TableFileError(f"{path}: no such file") from None
     except OSError as exc:
         raise TableFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    board = {size: b for b, size in BOARDS.items()}.get(len(data))
+    board = {row.storage_bytes: b for b, row in BOARDS.items()}.get(len(data))
     if board is None or not (data[:len(IMAGE_MAGIC)] == IMAGE_MAGIC or data == b"\xff" * len(data)):
         return data, "gain table file"
     eeprom = Eeprom(MemoryStorage(len(data), image=data), board)

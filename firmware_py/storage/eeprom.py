@@ -3,7 +3,7 @@
 Image (all integers little-endian)::
 
     line 0      header: magic b"QSIT", layout version, board code, board name, image size, CRC32
-    areas       per board, at offsets computed from the board size (see `layout`);
+    areas       per board, at offsets computed from its row in `boards.py` (see `layout`);
                 each area is two slots A and B, each a slot header + payload:
                 tag (4 bytes), sequence (uint32), payload length (uint16), 0 (uint16),
                 CRC32 of the first 12 header bytes and the payload.
@@ -23,12 +23,13 @@ Written last, a new header only ever lands on the new payload.
 
 Boot sequence (what the firmware does with a `FileStorage`)::
 
-    eeprom = Eeprom(storage, board)
+    eeprom = Eeprom(storage, board_name)
     report = eeprom.mount(storage.set_aside)   # foreign -> file kept aside, then formatted
     params.load(); gains.load_table(eeprom)    # a None area -> defaults
 
-Changing `_AREA_PLAN`, the header or the slot format needs a new `LAYOUT_VERSION`: an image
-of another version is foreign (kept aside, started on defaults), never misread.
+Changing a board's `area_plan` (boards.py), the header or the slot format needs a new
+`LAYOUT_VERSION`: an image of another version is foreign (kept aside, started on defaults),
+never misread.
 """
 from __future__ import annotations
 
@@ -38,34 +39,19 @@ from dataclasses import dataclass, field, replace
 from typing import Callable
 
 from ..hal import Storage
+from .boards import BOARDS, board_named
 
-BOARDS = {"mega2560": 4096, "pixhawk": 16384}      # image bytes: ATmega2560 EEPROM, Pixhawk FRAM
-# write time per byte (ATmega2560 datasheet: 3.3 ms erase + write; FRAM: none)
-WRITE_US_PER_BYTE = {"mega2560": 3300, "pixhawk": 0}
-BOARD_CODES = {"mega2560": 1, "pixhawk": 2}
 MAGIC = b"QSIT"
 LAYOUT_VERSION = 2          # 2: mega2560 params 512 -> 320, gains 896 -> 1088 bytes per slot
 LINE_BYTES = 64
+# derived from the board rows, for gcs/services.py until it calls Eeprom.write_time_us
+WRITE_US_PER_BYTE = {name: row.write_us_per_byte for name, row in BOARDS.items()}
 
 _HEADER = struct.Struct("<4sHH16sII")     # magic, version, board code, board name, size, crc
 _SLOT = struct.Struct("<4sIHHI")          # tag, sequence, payload length, reserved, crc
 SLOT_HEADER_BYTES = _SLOT.size
 _ERASED_SLOT_HEADER = b"\xff" * _SLOT.size
 
-# Bytes per slot (header included, 16 bytes); None = the rest of the image, split in two
-# slots, whole lines. Sizes are whole 64-byte lines so no line is shared by two slots.
-# mega2560 (64 + 2*320 + 2*1088 + 2*576 = 4032 of 4096 bytes):
-#   params   5 lines, 304-byte payload: 43 non-default parameter records of 7 bytes (the
-#            table has more: not every parameter can differ from its default at once);
-#   gains   17 lines, 1072-byte payload: the seed's four 12-state references (1048 bytes in
-#            table version 2), not five (1308);
-#   mission  the rest, 9 lines, 560-byte payload: 17 items of 32 bytes.
-# pixhawk: params 1024 (1008-byte payload, 143 records), gains the rest (7104, 7088-byte
-# payload: 27 full12 entries); it keeps missions in a separate dataman store.
-_AREA_PLAN = {
-    "mega2560": (("params", 320), ("gains", 1088), ("mission", None)),
-    "pixhawk": (("params", 1024), ("gains", None)),
-}
 _AREA_TAGS = {"params": b"PARM", "gains": b"GAIN", "mission": b"MISN"}
 _AREA_LABELS = {"params": "parameter set", "gains": "gain table", "mission": "mission"}
 
@@ -124,11 +110,12 @@ class OpenReport:
 
 
 def layout(board: str) -> dict[str, Area]:
-    """Area offsets of `board`, computed from its size and `_AREA_PLAN`."""
-    size = _board_size(board)
+    """Area offsets of `board`, computed from its size and area plan."""
+    profile = board_named(board)
+    size = profile.storage_bytes
     areas: dict[str, Area] = {}
     offset = LINE_BYTES                           # line 0 is the header
-    for name, slot_bytes in _AREA_PLAN[board]:
+    for name, slot_bytes in profile.area_plan:
         if slot_bytes is None:
             slot_bytes = (size - offset) // 2 // LINE_BYTES * LINE_BYTES
         areas[name] = Area(name, (offset, offset + slot_bytes), slot_bytes)
@@ -138,27 +125,21 @@ def layout(board: str) -> dict[str, Area]:
     return areas
 
 
-def _board_size(board: str) -> int:
-    if board not in BOARDS:
-        raise ValueError(f"unknown board {board!r} (boards: {', '.join(BOARDS)})")
-    return BOARDS[board]
-
-
 class Eeprom:
     """The image of `board` over a Storage of the board's size.
 
     Parameters
     ----------
     storage : Storage
-        Must be exactly `BOARDS[board]` bytes.
+        Must be exactly the board's `storage_bytes`.
     board : str
-        A key of `BOARDS`.
+        A key of `boards.BOARDS`; `profile` is its row.
     """
 
     def __init__(self, storage: Storage, board: str) -> None:
-        size = _board_size(board)
-        if storage.size != size:
-            raise ValueError(f"{board} needs a {size}-byte storage, got {storage.size}")
+        self.profile = profile = board_named(board)
+        if storage.size != profile.storage_bytes:
+            raise ValueError(f"{board} needs a {profile.storage_bytes}-byte storage, got {storage.size}")
         self.storage = storage
         self.board = board
         self.areas = layout(board)
@@ -177,7 +158,7 @@ class Eeprom:
     def format(self) -> None:
         """Write our header and erase every area (all data lost)."""
         name = self.board.encode("ascii")
-        head = _HEADER.pack(MAGIC, LAYOUT_VERSION, BOARD_CODES[self.board], name,
+        head = _HEADER.pack(MAGIC, LAYOUT_VERSION, self.profile.code, name,
                             self.storage.size, 0)
         head = head[:-4] + struct.pack("<I", zlib.crc32(head[:-4]))
         self.storage.write_block(0, head + b"\xff" * (LINE_BYTES - len(head)))
@@ -202,7 +183,7 @@ class Eeprom:
 
     def write_time_us(self, n_bytes: int) -> int:
         """How long writing `n_bytes` takes on this board's memory [us]."""
-        return n_bytes * WRITE_US_PER_BYTE[self.board]
+        return n_bytes * self.profile.write_us_per_byte
 
     # -- areas ----------------------------------------------------------------------------
     def capacity(self, name: str) -> int:
@@ -263,7 +244,7 @@ class Eeprom:
         if zlib.crc32(raw[:-4]) != crc:
             return "header CRC mismatch"
         name = board.rstrip(b"\0").decode("ascii", "replace")
-        if name != self.board or code != BOARD_CODES[self.board]:
+        if name != self.board or code != self.profile.code:
             return f"image is for board {name!r}, this is {self.board!r}"
         if size != self.storage.size:
             return f"image size {size}, this board has {self.storage.size}"

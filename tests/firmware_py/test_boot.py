@@ -9,12 +9,13 @@ from firmware_py.control.ismc import Ismc
 from firmware_py.control.scheduled import ScheduledStateFeedback
 from firmware_py.hal.storage import MemoryStorage
 from firmware_py.model import DEFAULT_MODEL
+from firmware_py.storage.boards import BOARDS
 
 
 def booted(size=16384, board="pixhawk"):
     said = []
     st = MemoryStorage(size)
-    eeprom = boot.mount_storage(st, boot.BOARDS[board], st.set_aside, said.append)
+    eeprom = boot.mount_storage(st, BOARDS[board], st.set_aside, said.append)
     params = boot.load_params(eeprom, said.append)
     return st, eeprom, params, said
 
@@ -54,7 +55,7 @@ def test_a_wiped_eeprom_designs_stores_and_then_reloads_the_gain_table():
     first = boot.load_gains(eeprom, params, model, said.append).entries
     assert any("designed the default" in s for s in said)
     st2 = st.reboot()
-    eeprom2 = boot.mount_storage(st2, boot.BOARDS["pixhawk"], st2.set_aside, said.append)
+    eeprom2 = boot.mount_storage(st2, BOARDS["pixhawk"], st2.set_aside, said.append)
     said.clear()
     again = boot.load_gains(eeprom2, boot.load_params(eeprom2, said.append), model, said.append).entries
     assert not said                               # nothing to report: read back as stored
@@ -72,7 +73,7 @@ def test_controller_choice_follows_ctrl_type():
 
 def test_mega2560_boots_with_its_own_size_and_a_slower_loop():
     _, eeprom, params, said = booted(4096, "mega2560")
-    assert boot.BOARDS["mega2560"].default_loop_hz == 200
+    assert BOARDS["mega2560"].default_loop_hz == 200
     model = boot.vehicle_model(params)
     table = boot.load_gains(eeprom, params, model, said.append, 200)
     assert table.entries and any("stored it" in s for s in said)      # one hover table fits 4 KiB

@@ -21,8 +21,9 @@ def test_a_boot_parameter_out_of_range_or_unknown_stops_with_the_reason(tmp_path
 def test_boot_parameters_of_both_types_are_parsed_as_their_type():
     from firmware_py import boot
     from firmware_py.hal.storage import MemoryStorage
-    from firmware_py.storage.eeprom import BOARDS, Eeprom
-    eeprom = Eeprom(MemoryStorage(BOARDS["pixhawk"]), "pixhawk")
+    from firmware_py.storage.boards import BOARDS
+    from firmware_py.storage.eeprom import Eeprom
+    eeprom = Eeprom(MemoryStorage(BOARDS["pixhawk"].storage_bytes), "pixhawk")
     eeprom.mount(lambda: None)
     params = boot.load_params(eeprom, lambda text: None)
     boot.apply_boot_params(params, ["CTRL_TYPE=1", "mpc_xy_vel_max=3.5"])

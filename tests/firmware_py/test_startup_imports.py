@@ -15,6 +15,7 @@ import pytest
 
 from firmware_py import boot
 from firmware_py.hal.storage import FileStorage
+from firmware_py.storage.boards import BOARDS
 
 ROOT = Path(__file__).resolve().parents[2]
 DESIGN_ONLY = ("scipy", "control")          # top-level packages only a design needs
@@ -24,8 +25,9 @@ BOOT = r"""
 import hashlib, json, sys
 from firmware_py import boot
 from firmware_py.hal.storage import FileStorage
+from firmware_py.storage.boards import BOARDS
 said = []
-board = boot.BOARDS["pixhawk"]
+board = BOARDS["pixhawk"]
 storage = FileStorage(sys.argv[1], board.storage_bytes)
 eeprom = boot.mount_storage(storage, board, storage.set_aside, said.append)
 params = boot.load_params(eeprom, said.append)
@@ -54,9 +56,9 @@ def boot_in_fresh_process(image: Path) -> dict:
 def stored_image(tmp_path_factory) -> Path:
     """An EEPROM image holding the default table, written by a boot of a wiped EEPROM."""
     path = tmp_path_factory.mktemp("eeprom") / "eeprom.bin"
-    storage = FileStorage(str(path), boot.BOARDS["pixhawk"].storage_bytes)
+    storage = FileStorage(str(path), BOARDS["pixhawk"].storage_bytes)
     said = []
-    eeprom = boot.mount_storage(storage, boot.BOARDS["pixhawk"], storage.set_aside, said.append)
+    eeprom = boot.mount_storage(storage, BOARDS["pixhawk"], storage.set_aside, said.append)
     params = boot.load_params(eeprom, said.append)
     boot.load_gains(eeprom, params, boot.vehicle_model(params), said.append, 400)
     storage.flush()

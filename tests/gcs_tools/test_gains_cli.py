@@ -10,7 +10,8 @@ from firmware_py.control.design.entry import INPUTS
 from firmware_py.control.design.presets import PRESETS
 from firmware_py.control.design.table import design_table
 from firmware_py.hal.storage import FileStorage, MemoryStorage
-from firmware_py.storage.eeprom import BOARDS, Eeprom
+from firmware_py.storage.boards import BOARDS
+from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.gains import decode_table, encode_table
 from firmware_py.storage.param_table import TABLE
 from firmware_py.storage.params import ParamStore
@@ -133,7 +134,7 @@ def test_margins_of_a_continuous_lqr_loop_have_the_lqr_guarantees():
 # --------------------------------------------------------------------------- params
 def test_an_airframe_gives_the_model_the_firmware_builds_from_its_parameters():
     v, note = gains.vehicle_for("savs")
-    defaults = ParamStore(TABLE, Eeprom(MemoryStorage(BOARDS["pixhawk"]), "pixhawk"))
+    defaults = ParamStore(TABLE, Eeprom(MemoryStorage(BOARDS["pixhawk"].storage_bytes), "pixhawk"))
     assert v == boot.vehicle_model(defaults)                   # savs is what the firmware's defaults say
     assert "airframe savs" in note and "g = 9.80665" in note
     assert set(gains.AIRFRAME_PARAMS) == {p.name for p in TABLE if p.name.startswith(("VEH_", "MOT_C", "MOT_V0"))}
@@ -157,8 +158,8 @@ def test_write_then_show_round_trip_on_each_board(cli, tmp_path, board):
     assert code == 0, err
     assert f"created {image} and formatted it as a {board} image" in out
     assert "read back identical to the file" in out
-    assert image.stat().st_size == BOARDS[board]
-    stored = Eeprom(FileStorage(image, BOARDS[board]), board).read_area("gains")
+    assert image.stat().st_size == BOARDS[board].storage_bytes
+    stored = Eeprom(FileStorage(image, BOARDS[board].storage_bytes), board).read_area("gains")
     assert stored == table.read_bytes()                       # the firmware reads the same bytes
     crc = f"0x{int.from_bytes(stored[-4:], 'little'):08x}"
     code, shown_image, _ = cli("show", image)
@@ -201,11 +202,11 @@ def test_write_refuses_what_the_firmware_would_not_fly_unless_forced(cli, tmp_pa
 def test_write_keeps_a_foreign_image_aside(cli, tmp_path):
     table = design(cli, tmp_path, "full12", "dlqr", "hover")
     image = tmp_path / "e.bin"
-    image.write_bytes(b"\x00" * BOARDS["mega2560"])
+    image.write_bytes(b"\x00" * BOARDS["mega2560"].storage_bytes)
     code, out, err = cli("write", table, "--eeprom", image, "--board", "mega2560")
     assert code == 0, err
     assert "was not a mega2560 image" in out and "kept aside as" in out
-    assert (tmp_path / "e.bin.bad-1").read_bytes() == b"\x00" * BOARDS["mega2560"]
+    assert (tmp_path / "e.bin.bad-1").read_bytes() == b"\x00" * BOARDS["mega2560"].storage_bytes
 
 
 def test_first_difference_names_the_entry_and_the_value():
@@ -260,7 +261,7 @@ def test_show_of_a_file_that_is_no_table_says_what_it_is(cli, tmp_path):
     code, _, err = cli("show", junk)
     assert code == 1 and err.startswith(f"quadsitl gains show: error: {junk}: not a gain table") and err.count("\n") == 1
     blank = tmp_path / "blank.bin"
-    blank.write_bytes(b"\xff" * BOARDS["pixhawk"])
+    blank.write_bytes(b"\xff" * BOARDS["pixhawk"].storage_bytes)
     code, _, err = cli("show", blank)
     assert code == 1 and "a blank pixhawk EEPROM image: no gain table" in err
 

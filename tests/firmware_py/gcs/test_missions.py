@@ -6,7 +6,8 @@ import pytest
 from firmware_py.gcs.missions import MAX_TRIES, RETRY_TIMEOUT_US, MissionService
 from firmware_py.gcs.services import GcsServices
 from firmware_py.hal.storage import MemoryStorage
-from firmware_py.storage.eeprom import BOARDS, Eeprom
+from firmware_py.storage.boards import BOARDS
+from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.mission_store import DatamanStore, EepromMissionStore, dataman_bytes
 from quadsitl_common.mavlink_udp import mavlink as M, new_codec, parse_datagram
 
@@ -377,7 +378,7 @@ def test_a_download_request_beyond_the_count_is_invalid_sequence():
 
 
 def test_more_items_than_the_mega2560_holds_is_no_space_naming_the_limit():
-    eeprom = Eeprom(MemoryStorage(BOARDS["mega2560"]), "mega2560")
+    eeprom = Eeprom(MemoryStorage(BOARDS["mega2560"].storage_bytes), "mega2560")
     eeprom.format()
     v = Vehicle(EepromMissionStore(eeprom))
     ack = one(v.exchange(v.client.mission_count_encode(1, 1, 40)), "MISSION_ACK")

@@ -6,7 +6,8 @@ from firmware_py.gcs.services import GcsServices
 from firmware_py.hal.storage import MemoryStorage
 from firmware_py.messages import BatterySample, GpsSample, Reference, StateEstimate
 from firmware_py.navigation.commander import CommandResult, NavState, Outcome
-from firmware_py.storage.eeprom import BOARDS, Eeprom
+from firmware_py.storage.boards import BOARDS
+from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.param_table import TABLE
 from firmware_py.storage.params import ParamStore
 from quadsitl_common.mavlink_udp import mavlink as M, new_codec, parse_datagram
@@ -157,7 +158,7 @@ class FakeView:
 
 
 def param_store(board="pixhawk"):
-    eeprom = Eeprom(MemoryStorage(BOARDS[board]), board)
+    eeprom = Eeprom(MemoryStorage(BOARDS[board].storage_bytes), board)
     eeprom.mount(lambda: None)
     params = ParamStore(TABLE, eeprom)
     params.load()

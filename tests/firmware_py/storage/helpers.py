@@ -7,7 +7,8 @@ import numpy as np
 from firmware_py.control.design.entry import INPUTS, MODELS, GainEntry
 from firmware_py.hal.storage import FileStorage, MemoryStorage, PowerCut
 from firmware_py.model import DEFAULT_MODEL
-from firmware_py.storage.eeprom import BOARDS, Eeprom
+from firmware_py.storage.boards import BOARDS
+from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.mission_store import MissionItem
 
 SEED_XYZ = ((0.0, 0.0, -1.0), (1.0, 0.0, -1.0), (1.0, 1.0, -1.0), (1.0, 1.0, -3.0))
@@ -20,14 +21,14 @@ def raise_power_cut():
 
 def boot(path, board="mega2560", **storage_kw):
     """(storage, eeprom, mount report) for the image file at `path`."""
-    storage = FileStorage(path, BOARDS[board], **storage_kw)
+    storage = FileStorage(path, BOARDS[board].storage_bytes, **storage_kw)
     eeprom = Eeprom(storage, board)
     return storage, eeprom, eeprom.mount(storage.set_aside)
 
 
 def boot_memory(board="mega2560", image=None, **storage_kw):
     """(storage, eeprom, mount report) over a RAM image (`image`: what survived, or erased)."""
-    storage = MemoryStorage(BOARDS[board], image, **storage_kw)
+    storage = MemoryStorage(BOARDS[board].storage_bytes, image, **storage_kw)
     eeprom = Eeprom(storage, board)
     return storage, eeprom, eeprom.mount(storage.set_aside)
 

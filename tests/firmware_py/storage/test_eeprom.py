@@ -1,13 +1,15 @@
 """The EEPROM image: header, board profiles, A/B copies that survive cut-off writes."""
 import zlib
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from firmware_py.hal.storage import FileStorage, MemoryStorage, PowerCut, StorageFileMismatch
+from firmware_py.storage import boards as boards_mod
 from firmware_py.storage import eeprom as eeprom_mod
-from firmware_py.storage.eeprom import (BOARDS, AreaTooSmall, Eeprom, ImageNotFormatted,
-                                        layout)
+from firmware_py.storage.boards import BOARDS
+from firmware_py.storage.eeprom import AreaTooSmall, Eeprom, ImageNotFormatted, layout
 
 from .helpers import boot, raise_power_cut
 
@@ -178,7 +180,7 @@ def test_a_file_with_foreign_magic_is_kept_aside_and_the_image_starts_empty(tmp_
 def test_an_image_made_for_another_board_is_foreign(tmp_path, monkeypatch):
     path = tmp_path / "eeprom.bin"
     with monkeypatch.context() as m:                       # a pixhawk build with a 4 KiB chip
-        m.setitem(eeprom_mod.BOARDS, "pixhawk", 4096)
+        m.setitem(boards_mod.BOARDS, "pixhawk", replace(BOARDS["pixhawk"], storage_bytes=4096))
         storage = FileStorage(path, 4096)
         Eeprom(storage, "pixhawk").format()
     _, _, report = boot(path, "mega2560")
@@ -206,7 +208,7 @@ def test_an_image_of_layout_version_1_is_kept_aside_and_the_board_starts_on_defa
     path = tmp_path / "eeprom.bin"
     with monkeypatch.context() as m:
         m.setattr(eeprom_mod, "LAYOUT_VERSION", 1)
-        m.setattr(eeprom_mod, "_AREA_PLAN", LAYOUT_1_PLAN)
+        m.setitem(boards_mod.BOARDS, board, replace(BOARDS[board], area_plan=LAYOUT_1_PLAN[board]))
         _, ee, _ = boot(path, board)
         for name in ee.areas:
             ee.write_area(name, name.encode() * 20)
@@ -258,19 +260,19 @@ def test_writing_an_unformatted_image_is_refused():
 def test_only_mega2560_keeps_the_mission_in_the_eeprom():
     assert set(layout("mega2560")) == {"params", "gains", "mission"}
     assert set(layout("pixhawk")) == {"params", "gains"}
-    ee = Eeprom(MemoryStorage(BOARDS["pixhawk"]), "pixhawk")
+    ee = Eeprom(MemoryStorage(BOARDS["pixhawk"].storage_bytes), "pixhawk")
     with pytest.raises(KeyError, match="mission"):
         ee.capacity("mission")
 
 
 def test_every_area_fits_its_board_on_line_boundaries():
-    for board, size in BOARDS.items():
+    for board, row in BOARDS.items():
         end = 64
         for area in layout(board).values():
             assert area.slots[0] == end and area.slots[1] == end + area.slot_bytes
             assert area.slots[0] % 64 == 0 and area.slot_bytes % 64 == 0
             end = area.slots[1] + area.slot_bytes
-        assert end <= size
+        assert end <= row.storage_bytes
 
 
 def test_layout_version_2_offsets_never_change():
@@ -282,7 +284,7 @@ def test_layout_version_2_offsets_never_change():
                      "mission": ((2880, 3456), 576)},
         "pixhawk": {"params": ((64, 1088), 1024), "gains": ((2112, 9216), 7104)},
     }
-    assert 64 + 2 * (320 + 1088 + 576) == 4032 <= BOARDS["mega2560"]
+    assert 64 + 2 * (320 + 1088 + 576) == 4032 <= BOARDS["mega2560"].storage_bytes
 
 
 def test_area_capacities_per_board():
@@ -292,5 +294,12 @@ def test_area_capacities_per_board():
 
 
 def test_write_time_is_the_boards_per_byte_time():
-    assert Eeprom(MemoryStorage(BOARDS["mega2560"]), "mega2560").write_time_us(10) == 33000
-    assert Eeprom(MemoryStorage(BOARDS["pixhawk"]), "pixhawk").write_time_us(10) == 0
+    assert Eeprom(MemoryStorage(4096), "mega2560").write_time_us(10) == 33000
+    assert Eeprom(MemoryStorage(16384), "pixhawk").write_time_us(10) == 0
+
+
+def test_an_unknown_board_is_refused_naming_the_boards():
+    with pytest.raises(ValueError, match=r"unknown board 'uno' \(boards: mega2560, pixhawk\)"):
+        Eeprom(MemoryStorage(4096), "uno")
+    with pytest.raises(ValueError, match="unknown board"):
+        layout("uno")

@@ -4,7 +4,8 @@ import math
 import pytest
 
 from firmware_py.hal.storage import FileStorage, MemoryStorage, PowerCut
-from firmware_py.storage.eeprom import BOARDS, Eeprom
+from firmware_py.storage.boards import BOARDS
+from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.mission_store import (DATAMAN_ITEMS, DatamanStore, EepromMissionStore,
                                                MissionStoreError, dataman_bytes)
 
@@ -16,7 +17,7 @@ def same(a, b):
 
 
 def test_the_mega2560_eeprom_holds_17_items_and_the_pixhawk_dataman_2000():
-    assert EepromMissionStore(Eeprom(MemoryStorage(BOARDS["mega2560"]), "mega2560")).capacity == 17
+    assert EepromMissionStore(Eeprom(MemoryStorage(BOARDS["mega2560"].storage_bytes), "mega2560")).capacity == 17
     assert DatamanStore(MemoryStorage(dataman_bytes())).capacity == DATAMAN_ITEMS == 2000
 
 
@@ -39,7 +40,7 @@ def test_a_dataman_mission_reads_back_after_a_reboot_and_empty_is_empty(tmp_path
 
 
 def test_more_items_than_the_board_holds_are_refused_naming_both_numbers():
-    store = EepromMissionStore(Eeprom(MemoryStorage(BOARDS["mega2560"]), "mega2560"))
+    store = EepromMissionStore(Eeprom(MemoryStorage(BOARDS["mega2560"].storage_bytes), "mega2560"))
     store.eeprom.format()
     with pytest.raises(MissionStoreError, match="18 items, the mega2560 holds 17"):
         store.save(mission(18))

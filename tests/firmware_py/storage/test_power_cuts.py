@@ -5,7 +5,8 @@ import dataclasses
 import pytest
 
 from firmware_py.hal.storage import FileStorage, MemoryStorage, PowerCut
-from firmware_py.storage.eeprom import BOARDS, Eeprom
+from firmware_py.storage.boards import BOARDS
+from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.gains import encode_table, load_table, store_table
 from firmware_py.storage.mission_store import DatamanStore, EepromMissionStore, dataman_bytes
 from firmware_py.storage.param_table import INT32, TABLE
@@ -29,12 +30,12 @@ def sweep(board, prepare, write, read, tmp_path=None):
     results, cut = [], 0
     while True:
         if tmp_path is None:
-            storage = MemoryStorage(BOARDS[board], good, fault_after_bytes=cut,
+            storage = MemoryStorage(BOARDS[board].storage_bytes, good, fault_after_bytes=cut,
                                     on_fault=raise_power_cut)
         else:
             path = tmp_path / f"cut{cut}.bin"
             path.write_bytes(good)
-            storage = FileStorage(path, BOARDS[board], fault_after_bytes=cut,
+            storage = FileStorage(path, BOARDS[board].storage_bytes, fault_after_bytes=cut,
                                   on_fault=raise_power_cut)
         ee = Eeprom(storage, board)
         assert ee.mount(storage.set_aside).image == "ok"
@@ -44,7 +45,7 @@ def sweep(board, prepare, write, read, tmp_path=None):
             done = True
         except PowerCut:
             done = False
-        after = storage.reboot() if tmp_path is None else FileStorage(path, BOARDS[board])
+        after = storage.reboot() if tmp_path is None else FileStorage(path, BOARDS[board].storage_bytes)
         ee = Eeprom(after, board)
         report = ee.mount(after.set_aside)
         assert report.image == "ok" and not report.formatted, cut
