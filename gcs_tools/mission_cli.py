@@ -19,7 +19,9 @@ from pathlib import Path
 
 from gcs_tools import mission_client as mc
 from gcs_tools import mission_files as mf
+from gcs_tools import mission_plan, mission_wpl
 from gcs_tools.link import Link, LinkError, add_connection_args
+from gcs_tools.mission_model import MissionFileError, validate_mission
 
 
 class ProgressBar:
@@ -103,7 +105,7 @@ def _read(cmd: str, args):
         print(f"quadsitl mission {cmd}: note: --alt ignored, {args.file} has its own altitudes", file=sys.stderr)
     try:
         return mf.read_mission(args.file, alt_m=args.alt), 0
-    except mf.MissionFileError as exc:
+    except MissionFileError as exc:
         return None, _fail(cmd, f"{exc} (nothing sent to the vehicle)")
 
 
@@ -128,7 +130,7 @@ def run_upload(args) -> int:
             print(f"uploaded {len(mission.items)} items from {args.file} to system {link.target_system}")
             for text in warnings:               # stored, but e.g. PX4 would not fly it; say why
                 print(f"quadsitl mission upload: vehicle: {text}", file=sys.stderr)
-    except (LinkError, mf.MissionFileError) as exc:
+    except (LinkError, MissionFileError) as exc:
         bar.abandon()
         seq = getattr(exc, "seq", None)
         where = mf.where_in_file(args.file, seq) if seq is not None else None
@@ -149,11 +151,11 @@ def run_download(args) -> int:
     to_stdout = str(args.file) == "-"
     try:
         if to_stdout:
-            mf.validate_mission(mission)
-            sys.stdout.write(mf.plan_text(mission) if fmt == "plan" else mf.wpl_text(mission))
+            validate_mission(mission)
+            sys.stdout.write(mission_plan.plan_text(mission) if fmt == "plan" else mission_wpl.wpl_text(mission))
         else:
-            (mf.write_plan if fmt == "plan" else mf.write_wpl)(args.file, mission)
-    except (OSError, mf.MissionFileError) as exc:
+            (mission_plan.write_plan if fmt == "plan" else mission_wpl.write_wpl)(args.file, mission)
+    except (OSError, MissionFileError) as exc:
         return _fail("download", f"cannot write {args.file}: {exc}")
     home = "no home" if mission.home is None else "home %.7f %.7f %.2f m" % mission.home
     print(f"downloaded {len(mission.items)} items from system {sysid} to {'stdout' if to_stdout else args.file} "

@@ -26,9 +26,9 @@ import math
 import time
 
 from gcs_tools.link import LinkError, result_name
-from gcs_tools.mission_files import (GLOBAL_FRAMES, TO_INT_FRAME, Mission, command_name, f32, frame_name,
-                                     make_item, validate_mission)
+from gcs_tools.mission_model import Mission, command_name, f32, frame_name, make_item, validate_mission
 from pymavlink.dialects.v20 import common as mavlink
+from quadsitl_common.mission_items import INT_GLOBAL_FRAMES, TO_INT_FRAME
 
 M = mavlink
 
@@ -181,7 +181,7 @@ def upload(link, mission: Mission, progress=None) -> list[str]:
     """Replace the vehicle's mission with ``mission``; return the warnings the vehicle sent
     about it (STATUSTEXT up to WARNING, e.g. PX4's "first waypoint too far away").
 
-    Every item is checked (:func:`gcs_tools.mission_files.validate_mission`) before anything
+    Every item is checked (:func:`gcs_tools.mission_model.validate_mission`) before anything
     is sent. ``progress(done, total)`` is called as items go out. An empty mission clears.
 
     Raises
@@ -396,7 +396,7 @@ def _xy_diff(x, y, f: str, label: str) -> str:
     """An x/y difference in the file's units: degrees in global frames (the wire's degE7 / 1e7),
     else the raw value (LOCAL_NED metres * 1e4, MISSION-frame params)."""
     vx, vy = int(getattr(x, f)), int(getattr(y, f))
-    if all(TO_INT_FRAME.get(m.frame, m.frame) in GLOBAL_FRAMES for m in (x, y)):
+    if all(TO_INT_FRAME.get(m.frame, m.frame) in INT_GLOBAL_FRAMES for m in (x, y)):
         return f"{label} {vx / 1e7:.7f} != {vy / 1e7:.7f}"
     return f"{f} {vx} != {vy}"
 

@@ -322,18 +322,18 @@ def plan_inspection(points: list[PathPoint], height_m: float, overlap: float, *,
 
 
 def build_mission(plan: InspectionPlan):
-    """The plan as a :class:`gcs_tools.mission_files.Mission` (relative-altitude frame)."""
-    from . import mission_files as mf      # written alongside; imported here so the maths stand alone
+    """The plan as a :class:`gcs_tools.mission_model.Mission` (relative-altitude frame)."""
+    from . import mission_model as mm      # written alongside; imported here so the maths stand alone
 
     h = plan.geometry.height_m
     home_lat, home_lon, _ = plan.home
     items = []
 
     def add(command, lat, lon, alt, params):
-        items.append(mf.make_item(len(items), command, lat, lon, alt, params=params))
+        items.append(mm.make_item(len(items), command, lat, lon, alt, params=params))
 
     def add_do(command, params):            # DO_ items carry no position: MAV_FRAME_MISSION, as QGC saves them
-        items.append(mf.make_item(len(items), command, 0.0, 0.0, 0.0, params=params, frame=M.MAV_FRAME_MISSION))
+        items.append(mm.make_item(len(items), command, 0.0, 0.0, 0.0, params=params, frame=M.MAV_FRAME_MISSION))
 
     add(M.MAV_CMD_NAV_TAKEOFF, home_lat, home_lon, h, (0.0, 0.0, 0.0, math.nan))
     add_do(M.MAV_CMD_DO_CHANGE_SPEED, (1.0, plan.speed_m_s, -1.0, 0.0))     # 1: ground speed; -1: throttle unchanged
@@ -346,7 +346,7 @@ def build_mission(plan: InspectionPlan):
         add(M.MAV_CMD_NAV_WAYPOINT, point.lat_deg, point.lon_deg, round(alt, 2), (0.0, 0.0, 0.0, round(yaw_deg, 2)))
     add_do(M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, (0.0, 0.0, 0.0, 0.0))           # 0: stop triggering
     add_do(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, (0.0, 0.0, 0.0, 0.0))
-    return mf.Mission(items, plan.home)
+    return mm.Mission(items, plan.home)
 
 
 # --------------------------------------------------------------------------- shipped data
@@ -424,16 +424,18 @@ def run(args: argparse.Namespace) -> int:
     except (PolylineError, PlanError) as exc:
         return _fail(str(exc))
     base = Path(args.out) if args.out else Path(path.stem)
-    from . import mission_files as mf
+    from .mission_model import MissionFileError, validate_mission
+    from .mission_plan import write_plan
+    from .mission_wpl import write_wpl
     plan_file, wpl_file = base.with_name(base.name + ".plan"), base.with_name(base.name + ".waypoints")
     try:
         mission = build_mission(plan)
-        mf.validate_mission(mission)
-    except mf.MissionFileError as exc:
+        validate_mission(mission)
+    except MissionFileError as exc:
         return _fail(f"the mission is not valid: {exc}")
-    for target, write in ((plan_file, lambda f: mf.write_plan(f, mission, hover_speed_m_s=plan.speed_m_s,
-                                                              cruise_speed_m_s=plan.speed_m_s)),
-                          (wpl_file, lambda f: mf.write_wpl(f, mission))):
+    for target, write in ((plan_file, lambda f: write_plan(f, mission, hover_speed_m_s=plan.speed_m_s,
+                                                           cruise_speed_m_s=plan.speed_m_s)),
+                          (wpl_file, lambda f: write_wpl(f, mission))):
         # (QGC estimates the flight time from the .plan's speeds: they are the planned one)
         try:
             write(target)

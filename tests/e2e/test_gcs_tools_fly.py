@@ -13,7 +13,8 @@ import pytest
 
 from gcs_tools import mission_client
 from gcs_tools.link import Link, M
-from gcs_tools.mission_files import Mission, make_item, read_mission
+from gcs_tools.mission_files import read_mission
+from gcs_tools.mission_model import Mission, make_item
 from quadsitl_common.geodesy import geodetic_to_ned, ned_to_geodetic
 from tests.e2e.sitl_run import next_instance
 
@@ -88,7 +89,7 @@ def test_fly_the_shipped_inspection_mission_succeeds_and_reports(tmp_path):
 @pytest.mark.slow
 def test_fly_in_process_flies_the_mission_with_no_sim_link_process(tmp_path):
     """--in-process: plant and firmware run inside `quadsitl fly`; the GCS side is unchanged."""
-    from gcs_tools.mission_files import write_plan
+    from gcs_tools.mission_plan import write_plan
     write_plan(tmp_path / "out.plan", Mission(short_mission(30.0, 10.0).items, HOME))
     r = quadsitl("fly", "out.plan", "--in-process", "--wipe", "--workdir", "run", "--no-report", *port_args(),
                  cwd=tmp_path, timeout=600)
@@ -113,7 +114,7 @@ def test_fly_a_broken_mission_file_exits_nonzero_with_the_line_and_starts_nothin
 
 
 def test_fly_a_mission_with_lat_and_lon_swapped_is_refused_by_the_vehicle_before_take_off(tmp_path):
-    from gcs_tools.mission_files import write_wpl
+    from gcs_tools.mission_wpl import write_wpl
     lat, lon, _ = ned_to_geodetic(20.0, 0.0, 0.0, HOME)
     swapped = [make_item(0, M.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 5.0),
                make_item(1, M.MAV_CMD_NAV_WAYPOINT, lon, lat, 5.0)]             # lon, lat: 3600 km away
@@ -127,7 +128,7 @@ def test_fly_a_mission_with_lat_and_lon_swapped_is_refused_by_the_vehicle_before
 
 @pytest.mark.slow
 def test_fly_with_a_forced_link_loss_exits_nonzero_saying_failsafe(tmp_path):
-    from gcs_tools.mission_files import write_plan
+    from gcs_tools.mission_plan import write_plan
     write_plan(tmp_path / "out.plan", Mission(short_mission(60.0, 0.0).items, HOME))
     r = quadsitl("fly", "out.plan", "--wipe", "--workdir", "run", "--fail", "link-loss@2", "--no-report",
                  *port_args(), cwd=tmp_path, timeout=600)
@@ -157,7 +158,7 @@ def test_three_vehicles_from_one_launcher_each_fly_their_own_upload_with_ismc(tm
         # each vehicle gets a different mission through the CLI, then is flown
         goals = [(40.0, 0.0), (0.0, 40.0), (-40.0, -20.0)]
         for k, (n, e) in enumerate(goals):
-            from gcs_tools.mission_files import write_wpl
+            from gcs_tools.mission_wpl import write_wpl
             path = tmp_path / f"v{k}.waypoints"
             write_wpl(path, Mission(short_mission(n, e).items[:2], HOME))
             r = quadsitl("mission", "upload", str(path), "--master", f"udpin:127.0.0.1:{gcs_base + k}",
@@ -202,7 +203,7 @@ def test_three_vehicles_from_one_launcher_each_fly_their_own_upload_with_ismc(tm
 @pytest.mark.slow
 @pytest.mark.parametrize("kind, text", [("battery", "battery low"), ("geofence", "geofence breached")])
 def test_fly_with_a_battery_or_geofence_failsafe_exits_nonzero_saying_which(tmp_path, kind, text):
-    from gcs_tools.mission_files import write_plan
+    from gcs_tools.mission_plan import write_plan
     write_plan(tmp_path / "out.plan", Mission(short_mission(60.0, 0.0).items, HOME))
     r = quadsitl("fly", "out.plan", "--wipe", "--workdir", "run", "--fail", kind, "--no-report",
                  *port_args(), cwd=tmp_path, timeout=600)
@@ -211,7 +212,7 @@ def test_fly_with_a_battery_or_geofence_failsafe_exits_nonzero_saying_which(tmp_
 
 
 def test_fly_reports_a_crash_when_the_vehicle_hits_the_ground(tmp_path):
-    from gcs_tools.mission_files import write_plan
+    from gcs_tools.mission_plan import write_plan
     write_plan(tmp_path / "out.plan", Mission(short_mission(60.0, 0.0).items, HOME))
     # a 100 m/s^2 downward push from t = 12 s, beyond the motors' reserve (4 x 9.7 N at 5 V lifts
     # 0.54 kg at 62 m/s^2 above gravity; the integral action holds 25 m/s^2): driven into the ground

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from gcs_tools.inprocess import InProcessError, InProcessVehicle, simulate
-from gcs_tools.mission_files import make_item
+from gcs_tools.mission_model import make_item
 from gcs_tools.link import M
 from quadsitl_common.geodesy import ned_to_geodetic
 

@@ -9,7 +9,7 @@ import pytest
 from gcs_tools.link import Link
 
 from gcs_tools import mission_client as mc
-from gcs_tools.mission_files import M, Mission, MissionFileError, make_item
+from gcs_tools.mission_model import M, Mission, MissionFileError, make_item
 
 GCS = (255, 190)
 VEHICLE = (1, 1)

@@ -8,7 +8,7 @@ import pytest
 from pymavlink import mavutil
 
 from firmware_py.storage.param_table import TABLE
-from gcs_tools import mission_files, planner
+from gcs_tools import mission_files, mission_model, planner
 from gcs_tools.planner import (GOPRO_HERO8_LINEAR, Camera, PlanError, VehicleLimits, build_mission, camera_geometry,
                                distance_bearing, plan_inspection, shipped_path, speed_limit)
 from gcs_tools.polyline import PathPoint, read_polyline
@@ -161,7 +161,7 @@ def test_mission_structure():
         assert (it.x, it.y) == (round(p.lat_deg * 1e7), round(p.lon_deg * 1e7))
         assert it.z == 10.0 and it.param4 == pytest.approx(0.0, abs=0.01)   # heading north
     assert mission.home[:2] == pytest.approx((points[0].lat_deg, points[0].lon_deg))
-    mission_files.validate_mission(mission)
+    mission_model.validate_mission(mission)
 
 
 def test_waypoints_follow_the_paths_altitudes_and_yaw_along_each_leg():
