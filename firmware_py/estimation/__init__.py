@@ -6,7 +6,8 @@
 """
 from .design import (EstimatorConfig, EstimatorDesign, KalmanDesign, attitude_model, design_estimator,
                      pressure_altitude_m, seed_attitude_design, van_loan_qd)
-from .estimator import Estimator, EstimatorStatus
+from .estimator import Estimator
+from .status import EstimatorStatus
 
 __all__ = ["Estimator", "EstimatorConfig", "EstimatorDesign", "EstimatorStatus", "KalmanDesign",
            "attitude_model", "design_estimator", "pressure_altitude_m", "seed_attitude_design",

@@ -86,20 +86,20 @@ def test_tilt_gain_equals_dlqe_on_the_c2d_model(est):
     C = np.array([[1.0, 0.0]])
     L, P, _ = control.dlqe(sysd.A, np.eye(2), C, Qd, R)
     M = P @ C.T / (C @ P @ C.T + R)
-    assert np.allclose(est._m_tilt, M.ravel(), rtol=1e-9)
+    assert np.allclose(est.gains.m_tilt, M.ravel(), rtol=1e-9)
     assert np.allclose(est.design.tilt.M, M, rtol=1e-9)
     assert np.allclose(L, sysd.A @ M)
 
 
 def test_every_runtime_gain_is_the_design_gain(est):
     d = est.design
-    assert est._m_rate == tuple(np.diag(d.rate.M))
-    assert est._m_level == tuple(d.tilt_level.M[:, 0])
-    assert est._m_head == tuple(d.heading.M[:, 0])
-    assert np.array_equal(np.array(est._m_h), d.nav_h.M)
-    assert np.array_equal(np.array(est._m_baro), d.nav_baro.M[:, 0])
-    assert np.array_equal(np.array(est._m_vgps), d.nav_v_gps.M)
-    assert est._m_off == d.origin_alt.M[0, 0]
+    assert est.gains.m_rate == tuple(np.diag(d.rate.M))
+    assert est.gains.m_level == tuple(d.tilt_level.M[:, 0])
+    assert est.gains.m_head == tuple(d.heading.M[:, 0])
+    assert np.array_equal(np.array(est.gains.m_h), d.nav_h.M)
+    assert np.array_equal(np.array(est.gains.m_baro), d.nav_baro.M[:, 0])
+    assert np.array_equal(np.array(est.gains.m_vgps), d.nav_v_gps.M)
+    assert est.gains.m_off == d.origin_alt.M[0, 0]
     report = est.design_report()
     assert report[d.tilt.name]["M"] == d.tilt.M.tolist()
     assert set(report) == {c.name for c in d.channels()}
@@ -164,8 +164,8 @@ def test_startup_gains_run_the_riccati_recursion_into_the_dlqe_gain(est):
     first = [float(M[0, 0]) for M in d.origin_alt_startup[:3]]
     assert np.allclose(first, [1 / 2, 1 / 3, 1 / 4], rtol=1e-3)
     # and the runtime uses exactly these tables
-    assert est._m_off_startup[-1] == d.origin_alt.M[0, 0]
-    assert np.array_equal(np.array(est._m_h_startup[-1]), d.nav_h.M)
+    assert est.gains.m_off_startup[-1] == d.origin_alt.M[0, 0]
+    assert np.array_equal(np.array(est.gains.m_h_startup[-1]), d.nav_h.M)
 
 
 def test_seed_kalmd_design_reproduces_the_seed_setup():
