@@ -48,6 +48,9 @@ from pathlib import Path
 
 from pymavlink import mavutil
 
+from firmware_py.storage.param_table import TABLE
+from quadsitl_common.geodesy import EARTH_RADIUS_M
+
 from .polyline import PathPoint, PolylineError, read_polyline
 
 M = mavutil.mavlink
@@ -56,7 +59,6 @@ __all__ = ["Camera", "GOPRO_HERO8_LINEAR", "InspectionLimits", "VehicleLimits", 
            "camera_geometry", "speed_limit", "SpeedLimit", "PlanError", "InspectionPlan", "plan_inspection",
            "build_mission", "path_legs", "shipped_path", "summary", "register"]
 
-EARTH_RADIUS_M = 6371008.8          # IUGG mean radius; paths are < 10 km, so a sphere is plenty
 MAX_HEIGHT_M = 120.0                # ANAC / most regulators: small drones stay below 120 m
 
 
@@ -100,19 +102,24 @@ class InspectionLimits:
     max_body_rate_deg_s: float = 75.0  # controller spec, angular rate (line ~1043, ~1874)
 
 
+def _firmware_default(name: str) -> float:
+    """A parameter's default in the firmware's one parameter table (what it flies until set)."""
+    return next(p.default for p in TABLE if p.name == name)
+
+
 @dataclass(frozen=True)
 class VehicleLimits:
     """The vehicle's flight limits used for the time estimate: this firmware's defaults
     (firmware_py/storage/param_table.py, PX4 names)."""
 
-    acc_m_s2: float = 2.0              # MPC_ACC_HOR
-    up_vel_m_s: float = 2.0            # MPC_Z_VEL_MAX_UP
-    down_vel_m_s: float = 1.0          # MPC_Z_VEL_MAX_DN
-    land_speed_m_s: float = 0.5        # MPC_LAND_SPEED, below LAND_SLOW_ALT_M
-    land_slow_alt_m: float = 3.0       # firmware_py/navigation/commander.py LAND_SLOW_ALT_M
-    yaw_rate_deg_s: float = 60.0       # MC_YAWRATE_MAX
-    rtl_return_alt_m: float = 30.0     # RTL_RETURN_ALT
-    xy_vel_max_m_s: float = 4.0        # MPC_XY_VEL_MAX
+    acc_m_s2: float = _firmware_default("MPC_ACC_HOR")
+    up_vel_m_s: float = _firmware_default("MPC_Z_VEL_MAX_UP")
+    down_vel_m_s: float = _firmware_default("MPC_Z_VEL_MAX_DN")
+    land_speed_m_s: float = _firmware_default("MPC_LAND_SPEED")     # below land_slow_alt_m
+    land_slow_alt_m: float = 3.0       # firmware_py/navigation/land.py LAND_SLOW_ALT_M (a constant, not a parameter)
+    yaw_rate_deg_s: float = _firmware_default("MC_YAWRATE_MAX")
+    rtl_return_alt_m: float = _firmware_default("RTL_RETURN_ALT")
+    xy_vel_max_m_s: float = _firmware_default("MPC_XY_VEL_MAX")
 
 
 # --------------------------------------------------------------------------- maths
@@ -180,7 +187,8 @@ def max_height_for_gsd(camera: Camera, gsd_m: float) -> float:
 
 
 def distance_bearing(a: PathPoint | tuple[float, float], b: PathPoint | tuple[float, float]) -> tuple[float, float]:
-    """Great-circle distance [m] and initial bearing [deg, 0 = north, clockwise] from a to b."""
+    """Great-circle distance [m] and initial bearing [deg, 0 = north, clockwise] from a to b, on the
+    sphere of quadsitl_common.geodesy (the radius the plant's GPS and the firmware project with)."""
     lat1, lon1 = _latlon(a)
     lat2, lon2 = _latlon(b)
     p1, p2 = math.radians(lat1), math.radians(lat2)

@@ -7,11 +7,11 @@ import math
 import pytest
 from pymavlink import mavutil
 
-from firmware_py.storage.param_table import TABLE
 from gcs_tools import mission_files, mission_model, planner
-from gcs_tools.planner import (GOPRO_HERO8_LINEAR, Camera, PlanError, VehicleLimits, build_mission, camera_geometry,
+from gcs_tools.planner import (GOPRO_HERO8_LINEAR, Camera, PlanError, build_mission, camera_geometry,
                                distance_bearing, plan_inspection, shipped_path, speed_limit)
 from gcs_tools.polyline import PathPoint, read_polyline
+from quadsitl_common.geodesy import EARTH_RADIUS_M
 
 M = mavutil.mavlink
 # A camera with round numbers: HFOV 90 deg (tan 45 = 1), 4:3, the HERO8 shutter 1/2000 s.
@@ -24,7 +24,7 @@ def north_path(lengths_m, start=(-15.7939, -47.8828)):
     lat, lon = start
     points = [PathPoint(lat, lon, None)]
     for d in lengths_m:
-        lat += math.degrees(d / planner.EARTH_RADIUS_M)
+        lat += math.degrees(d / EARTH_RADIUS_M)
         points.append(PathPoint(lat, lon, None))
     return points
 
@@ -103,9 +103,9 @@ def test_default_speed_is_the_limit_and_a_lower_one_is_kept():
 
 def test_distance_and_bearing():
     d, b = distance_bearing((0.0, 0.0), (1.0, 0.0))
-    assert d == pytest.approx(math.pi * planner.EARTH_RADIUS_M / 180) and b == pytest.approx(0.0)
+    assert d == pytest.approx(math.pi * EARTH_RADIUS_M / 180) and b == pytest.approx(0.0)
     d, b = distance_bearing((0.0, 0.0), (0.0, -0.001))
-    assert d == pytest.approx(111.195, abs=1e-3) and b == pytest.approx(270.0)
+    assert d == pytest.approx(111.319, abs=1e-3) and b == pytest.approx(270.0)   # WGS-84 equatorial radius
 
 
 def test_length_photos_and_time_by_hand():
@@ -131,15 +131,6 @@ def test_a_sharp_turn_on_a_short_leg_waits_for_the_yaw():
 def test_warns_when_a_2_mm_crack_is_under_one_pixel():
     assert any("2 mm crack" in w for w in plan_inspection(north_path([50]), 10.0, 0.7, camera=SQUARE).warnings)
     assert not any("crack" in w for w in plan_inspection(north_path([50]), 3.0, 0.7, camera=SQUARE).warnings)
-
-
-def test_vehicle_limits_are_the_firmware_defaults():
-    defaults = {p.name: p.default for p in TABLE}
-    v = VehicleLimits()
-    assert (v.acc_m_s2, v.up_vel_m_s, v.down_vel_m_s, v.land_speed_m_s, v.yaw_rate_deg_s, v.rtl_return_alt_m,
-            v.xy_vel_max_m_s) == (defaults["MPC_ACC_HOR"], defaults["MPC_Z_VEL_MAX_UP"], defaults["MPC_Z_VEL_MAX_DN"],
-                                  defaults["MPC_LAND_SPEED"], defaults["MC_YAWRATE_MAX"], defaults["RTL_RETURN_ALT"],
-                                  defaults["MPC_XY_VEL_MAX"])
 
 
 # --------------------------------------------------------------------------- the mission
