@@ -56,12 +56,14 @@ class InProcessVehicle:
 
     ``plant_args`` and ``firmware_args`` are the options of ``python -m sitl_plant`` and
     ``python -m firmware_py`` (the launcher's lists work as they are; port options are
-    ignored for the sim link, which is in memory).
+    ignored for the sim link, which is in memory). ``make_links(sysid)`` replaces the GCS links
+    (e.g. a recorder of what the vehicle sends).
     """
 
     def __init__(self, *, plant_args=(), firmware_args=(), seed: int = 0, instance: int = 0,
                  workdir: str | Path | None = None, gcs_links: bool = True, gcs_port: int | None = None,
-                 api_port: int | None = None, record: bool = True, mission=None, log=sys.stderr):
+                 api_port: int | None = None, record: bool = True, mission=None, log=sys.stderr,
+                 make_links=None):
         self.log = log
         pargs = plant_cli.build_parser().parse_args(["--seed", str(seed), "--instance", str(instance),
                                                      *plant_args])
@@ -109,8 +111,8 @@ class InProcessVehicle:
         try:
             self.firmware = Firmware(
                 opts, make_sim=make_sim,
-                make_links=(lambda sysid: firmware_cli.udp_gcs_links(instance, gcs, api)) if gcs_links
-                else (lambda sysid: []), say=say, log=fw_log)
+                make_links=make_links or ((lambda sysid: firmware_cli.udp_gcs_links(instance, gcs, api))
+                                          if gcs_links else (lambda sysid: [])), say=say, log=fw_log)
         except BootError as exc:
             raise InProcessError(f"firmware: {exc}") from None
         self.stop_requested = False
