@@ -5,8 +5,10 @@ import math
 
 import pytest
 
+from gcs_tools import metrics as mt
 from gcs_tools import report
-from gcs_tools.flightlog import TlogRecorder
+from gcs_tools.flightlog import TlogRecorder, load
+from gcs_tools.report_metrics import compute_metrics
 from tests.ground_station import M, GroundStation
 from tests.e2e.sitl_run import Sitl
 
@@ -64,9 +66,9 @@ def test_report_of_a_real_flight_writes_every_plot_and_the_page(flight_log, caps
 
 
 def test_metrics_of_a_real_hover_are_plausible(flight_log):
-    log = report.load(flight_log)
-    table, seg = report.compute_metrics(log)
-    print(report.mt.format_table(table))
+    log = load(flight_log)
+    table, seg = compute_metrics(log)
+    print(mt.format_table(table))
     assert any(n == "outputs: truth (HIL_STATE_QUATERNION)" for n in table.notes)
     # the take-off found on the reference: a climb to the commanded height, then the hold
     assert seg.takeoff_height_m == pytest.approx(HEIGHT_M, abs=0.1)
@@ -79,7 +81,7 @@ def test_metrics_of_a_real_hover_are_plausible(flight_log):
     assert not math.isfinite(table.settling_time_z_s) or 0 < table.settling_time_z_s < hold_s
     z = log.truth().between(*seg.takeoff)
     height = -z["d_m"]
-    t_s5 = report.mt.settling_time(z.time_s, height, t_start_s=seg.takeoff[0], initial=height[0],
+    t_s5 = mt.settling_time(z.time_s, height, t_start_s=seg.takeoff[0], initial=height[0],
                                    final=seg.takeoff_height_m, band=0.05)
     assert 0 < t_s5 < 6.0
     assert abs(table.ess_z_m) < 0.15

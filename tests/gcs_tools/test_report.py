@@ -1,50 +1,15 @@
-"""``quadsitl report`` on synthetic flights whose metrics are known, and on logs missing parts."""
+"""``quadsitl report``: the plots and the page on a synthetic flight, and on logs missing parts."""
 import argparse
 import math
 import re
 
-import numpy as np
 import pytest
 
 from gcs_tools import report
-from tests.gcs_tools.test_flightlog import PX4_LOITER, PX4_TAKEOFF, Tlog, M
-
-PX4_LAND = (4 << 16) | (6 << 24)
-TAU_S = 1.0              # first-order climb: t_s(2%) = tau ln 50
-HOVER_PWM_US = 1463      # 2.852 V, seed 001 eq. 6.5
-SWAY_M = 0.05            # north oscillation amplitude while holding
-
-
-def height_m(t):
-    return np.where(t < 2.0, 0.0, 2.0 * (1 - np.exp(-(t - 2.0) / TAU_S)))
-
-
-def fly_synthetic(path, *, reference=True, motors=True, battery=True):
-    """Arm at 2 s, take off (a 2 m step of the reference) and hold until 15 s, land, disarm at 18 s."""
-    log = Tlog(path)
-    for k in range(0, 20 * 50 + 1):
-        t = k / 50
-        ms = 20 * k
-        h = float(height_m(np.array(t)))
-        north = SWAY_M * math.sin(2 * math.pi * t / 4.0) if 2.0 <= t <= 15.0 else 0.0
-        log.add(lambda m: m.attitude_encode(ms, 0.01 * math.sin(t), 0.0, 0.0, 0.01 * math.cos(t), 0.0, 0.0))
-        log.add(lambda m: m.local_position_ned_encode(ms, north, 0.0, -h, 0.0, 0.0, 0.0))
-        if k % 50 == 0:
-            armed = 2.0 <= t < 18.0
-            mode = PX4_TAKEOFF if 2.0 <= t < 5.0 else PX4_LAND if 15.0 <= t < 18.0 else PX4_LOITER
-            log.heartbeat(mode, armed=armed)
-        if reference and k % 5 == 0:
-            h_ref = 2.0 if 2.0 <= t < 15.0 else (max(0.0, 2.0 - (t - 15.0)) if t >= 15.0 else 0.0)
-            log.add(lambda m: m.position_target_local_ned_encode(ms, M.MAV_FRAME_LOCAL_NED, 0, 0.0, 0.0, -h_ref,
-                                                                 0, 0, 0, 0, 0, 0, 0.0, 0.0))
-        if motors:
-            pwm = HOVER_PWM_US if 2.0 <= t < 18.0 else 1000
-            log.add(lambda m: m.servo_output_raw_encode(ms * 1000, 0, *([pwm] * 4 + [0] * 4)))
-        if battery and k % 100 == 0:
-            log.add(lambda m: m.battery_status_encode(0, 0, 1, 32767, [4100] * 3 + [65535] * 7,
-                                                      450 if 2 <= t < 18 else 0, -1, -1, 100 - k // 100))
-    log.add(lambda m: m.statustext_encode(M.MAV_SEVERITY_INFO, b"Takeoff <2 m> & hold"))
-    return log.close()
+from gcs_tools.flightlog import load
+from gcs_tools.report_metrics import compute_metrics
+from tests.gcs_tools.synthetic_flight import TAU_S, fly_synthetic
+from tests.gcs_tools.test_flightlog import Tlog
 
 
 def cli(argv):
@@ -58,32 +23,6 @@ def cli(argv):
 @pytest.fixture
 def flight(tmp_path):
     return fly_synthetic(tmp_path / "sortie.tlog")
-
-
-def test_report_metrics_match_the_synthetic_flight(flight):
-    table, seg = report.compute_metrics(report.load(flight))
-    assert seg.takeoff[0] == pytest.approx(2.0) and seg.takeoff[1] == pytest.approx(15.0, abs=0.11)
-    assert seg.flight == pytest.approx((2.0, 15.0))               # take-off start to LAND
-    assert table.settling_time_z_s == pytest.approx(TAU_S * math.log(50), abs=0.03)
-    assert table.overshoot_z == pytest.approx(0.0, abs=1e-4)          # float32 on the wire
-    assert table.ess_z_m == pytest.approx(0.0, abs=1e-3)
-    assert table.amplitude_x_m == pytest.approx(SWAY_M, rel=0.02)
-    assert table.amplitude_y_m == pytest.approx(0.0)
-    # u_i: four motors at the hover voltage over the 13 s flight, no change
-    assert table.isu == pytest.approx(4 * 2.852 ** 2 * 13.0, rel=1e-3)
-    assert table.iadu == pytest.approx(0.0)
-    assert table.max_angular_speed_rad_s == pytest.approx(0.01, rel=1e-3)
-    # ISE x of a sway of amplitude A over whole periods is A^2/2 per second (13 s ~ 3.25 periods)
-    assert table.ise_x == pytest.approx(SWAY_M ** 2 / 2 * 13.0, rel=0.05)
-    assert table.ise_psi == pytest.approx(0.0)
-    assert any("outputs: estimate" in n for n in table.notes)
-
-
-def test_window_option_sets_the_steady_state_window(flight):
-    table, _ = report.compute_metrics(report.load(flight), window=(8.0, 10.0))
-    # north = A sin(2 pi t / 4) on [8, 10] rises from 0 to A and back: the error -north spans [-A, 0]
-    assert table.amplitude_x_m == pytest.approx(SWAY_M / 2, rel=0.02)
-    assert table.mean_error_x_m == pytest.approx(-2 * SWAY_M / math.pi, rel=0.02)
 
 
 def test_cli_writes_every_plot_and_one_self_contained_page_next_to_the_log(flight, capsys):
@@ -111,7 +50,7 @@ def test_a_log_without_reference_motors_or_battery_still_reports_what_it_can(tmp
     assert not (tmp_path / "out" / "motors.png").exists()
     for what in ("motors: no SERVO_OUTPUT_RAW", "battery: no BATTERY_STATUS", "position errors: no POSITION_TARGET"):
         assert f"skipped: {what}" in out
-    table, _ = report.compute_metrics(report.load(path))
+    table, _ = compute_metrics(load(path))
     # the take-off segment then comes from the modes; the step itself needs no reference
     assert table.settling_time_z_s == pytest.approx(TAU_S * math.log(50), abs=0.03)
     assert math.isnan(table.ise_x) and math.isnan(table.iadu) and math.isnan(table.ess_z_m)
