@@ -96,12 +96,12 @@ def validate_gain_table(entries: list[GainEntry], model: VehicleModel, loop_hz: 
 
     The table must hold a position entry (full12 or full12i) for the modes that hold
     position; every entry must be one the law can fly as stored (scheduled on states a
-    reference names, position entries level at psi = 0: ``scheduled.entry_problem``) and be
+    reference names, position entries level at psi = 0: ``gain_schedule.entry_problem``) and be
     closed-loop stable on the firmware's own model at its x_eq as the loop samples it (ZOH at
     1/loop_hz, |z| < 1).
     """
     from .control.design.table import stability_margin
-    from .control.scheduled import POSITION_MODELS, entry_problem
+    from .control.gain_schedule import POSITION_MODELS, entry_problem
     if not any(e.model in POSITION_MODELS for e in entries):
         return "no full12/full12i entry: the vehicle could not hold position"
     for i, e in enumerate(entries):
@@ -169,7 +169,7 @@ def load_gains(eeprom: Eeprom, params: ParamStore, model: VehicleModel, say,
 
 def controller_problem(params: ParamStore, gains: GainTable) -> str | None:
     """Why the controller CTRL_TYPE asks for cannot fly (a prearm check), or None."""
-    from .control.scheduled import POSITION_MODELS
+    from .control.gain_schedule import POSITION_MODELS
     if params.get("CTRL_TYPE") != CTRL_ISMC and not any(e.model in POSITION_MODELS for e in gains.entries):
         return "Preflight Fail: no gain table for the state-feedback controller (CTRL_TYPE 0)"
     return None
@@ -185,7 +185,8 @@ def build_controller(params: ParamStore, model: VehicleModel, gains: GainTable, 
                     phi_alt=g("ISMC_PHI_POS"), k_att=g("ISMC_K_ATT"), phi_att=g("ISMC_PHI"),
                     k_yaw=g("ISMC_K_YAW"), phi_yaw=g("ISMC_PHI"),
                     switching=("sgn", "sat", "tanh")[g("ISMC_SWITCH")])
-    from .control.scheduled import POSITION_MODELS, ScheduledStateFeedback
+    from .control.gain_schedule import POSITION_MODELS
+    from .control.scheduled import ScheduledStateFeedback
     if not any(e.model in POSITION_MODELS for e in gains.entries):
         raise ValueError("the gain table has no full12 entry for the state-feedback controller")
     return ScheduledStateFeedback(gains.entries, model, dt_s=1.0 / loop_hz,

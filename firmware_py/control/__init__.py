@@ -5,10 +5,12 @@ design/        gain design of seed 001 ch. IV: presets, models at any reference,
                pole assignment), Elkrief, Bar-Shalom, Batz-Kleinman, Gramian, dlqr, LQI; tables
 scheduled      u = u_eq - K (x_hat - x_ref) (eq. 6.30) with the table entry nearest the
                reference, bumpless switches, integral action, attitude hold
+gain_schedule  the entries the scheduled law can fly and the one a reference picks
+gramian_plan   the open-loop transfer of a Gramian entry (eq. 4.43)
 ismc           integral sliding-mode cascade of seed 000 (eq. 5.82-5.95), NED
 allocation     "+" frame thrust/torques -> motor forces -> volts (eq. 3.44-3.46)
 pwm            volts -> pulse width (eq. 6.62) with the PWM_* limits
-common         ControlOutput, angle wrap, switching functions
+common         ControlOutput, ErrorLimits, switching functions, IdleLaw
 
 Every law has ``update(est, ref) -> ControlOutput``, ``reset()`` and ``armed``.
 """

@@ -1,7 +1,9 @@
-"""Small pieces shared by the control laws: the output record, switching functions, the idle law."""
+"""Small pieces shared by the control laws: the output record, error limits, switching functions,
+the idle law."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
 
@@ -16,6 +18,14 @@ class ControlOutput(NamedTuple):
     volts_v: tuple[float, float, float, float]
     saturated: bool
     nonfinite: bool
+
+
+@dataclass(frozen=True)
+class ErrorLimits:
+    """Clamps on the tracking error a law acts on, so a far waypoint gives a bounded demand."""
+    max_pos_err_m: float        # horizontal error norm
+    max_alt_err_m: float        # |vertical error|
+    max_yaw_err_rad: float      # |wrapped yaw error|
 
 
 def sgn(x: float) -> float:

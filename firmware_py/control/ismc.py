@@ -58,6 +58,7 @@ integrators.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from quadsitl_common.esc import V_MIN
 from quadsitl_common.rotations import wrap_pi
@@ -65,9 +66,77 @@ from quadsitl_common.rotations import wrap_pi
 from ..messages import Reference, StateEstimate
 from ..model import VehicleModel
 from .allocation import PlusAllocator
-from .common import ControlOutput, all_finite, get_switching
+from .common import ControlOutput, ErrorLimits, all_finite, get_switching
 
 DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class SlidingSurfaces:
+    """One loop's three surfaces (eq. 5.82-5.89): lambda [1/s], k, 1/Phi per axis, and the
+    bound on each integral of the error."""
+    lam: tuple[float, float, float]
+    k: tuple[float, float, float]
+    inv_phi: tuple[float, float, float]
+    int_limit: float
+
+
+@dataclass(frozen=True)
+class TiltLimits:
+    """The outer loop's thrust-direction limits, precomputed from ``max_tilt_rad``."""
+    max_tilt_rad: float
+    tan_tilt: float
+    min_cos: float             # floor of cos(phi) cos(theta) in u1
+    uz_min: float              # vertical specific thrust range [m/s^2]
+    uz_max: float
+
+
+class SampleClock:
+    """dt from the sample timestamps, clamped to [0, max_s]; ``nominal_s`` after a reset."""
+
+    def __init__(self, nominal_s: float, max_s: float) -> None:
+        self.nominal_s = nominal_s
+        self.max_s = max_s
+        self.prev_us: int | None = None
+
+    def reset(self) -> None:
+        self.prev_us = None
+
+    def dt_s(self, time_us: int) -> float:
+        if self.prev_us is None:
+            dt = self.nominal_s
+        else:
+            dt = (time_us - self.prev_us) * 1e-6
+            dt = 0.0 if dt < 0.0 else self.max_s if dt > self.max_s else dt
+        self.prev_us = time_us
+        return dt
+
+
+class DesiredRateFilter:
+    """phi_d', theta_d': a first-order filtered derivative D(s) = s / (tau s + 1) of the outer
+    loop's phi_d, theta_d ("filtered"), or zero ("zero")."""
+
+    def __init__(self, mode: str, tau_s: float) -> None:
+        self.mode = mode
+        self.tau_s = tau_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.prev: tuple[float, float] | None = None
+        self.rate = [0.0, 0.0]
+
+    def update(self, phi_d: float, theta_d: float, dt: float) -> tuple[float, float]:
+        if self.mode != "filtered":
+            return 0.0, 0.0
+        prev = self.prev
+        if prev is not None and dt > 0.0:
+            tau = self.tau_s
+            a = 1.0 / (tau + dt)
+            rd = self.rate
+            rd[0] = (tau * rd[0] + (phi_d - prev[0])) * a
+            rd[1] = (tau * rd[1] + (theta_d - prev[1])) * a
+        self.prev = (phi_d, theta_d)
+        return self.rate[0], self.rate[1]
 
 
 class Ismc:
@@ -130,25 +199,17 @@ class Ismc:
         self.alloc = PlusAllocator(model)
         self.sw = get_switching(switching)
         self.switching = switching
-        self.lam = (lambda_pos, lambda_pos, lambda_alt)              # N, E, D
-        self.k_p = (k_pos, k_pos, k_alt)
-        self.inv_phi_p = (1.0 / phi_pos, 1.0 / phi_pos, 1.0 / phi_alt)
-        self.lam_a = (lambda_att, lambda_att, lambda_yaw)            # phi, theta, psi
-        self.k_a = (k_att, k_att, k_yaw)
-        self.inv_phi_a = (1.0 / phi_att, 1.0 / phi_att, 1.0 / phi_yaw)
-        self.max_tilt_rad = max_tilt_rad
-        self._tan_tilt = math.tan(max_tilt_rad)
-        self.max_pos_err_m = max_pos_err_m
-        self.max_alt_err_m = max_alt_err_m
-        self.max_yaw_err_rad = max_yaw_err_rad
-        self.pos_int_limit_m_s = pos_int_limit_m_s
-        self.att_int_limit_rad_s = att_int_limit_rad_s
-        self.desired_rates = desired_rates
-        self.tau_d = desired_rate_tau_s
-        self.dt_nominal_s = dt_nominal_s
-        self.dt_max_s = dt_max_s
-        self._uz_min, self._uz_max = 0.25 * model.g, 2.0 * model.g
-        self._min_cos = math.cos(max_tilt_rad) ** 2        # floor of cos(phi) cos(theta) in u1
+        self.pos = SlidingSurfaces((lambda_pos, lambda_pos, lambda_alt),       # N, E, D
+                                   (k_pos, k_pos, k_alt),
+                                   (1.0 / phi_pos, 1.0 / phi_pos, 1.0 / phi_alt), pos_int_limit_m_s)
+        self.att = SlidingSurfaces((lambda_att, lambda_att, lambda_yaw),       # phi, theta, psi
+                                   (k_att, k_att, k_yaw),
+                                   (1.0 / phi_att, 1.0 / phi_att, 1.0 / phi_yaw), att_int_limit_rad_s)
+        self.tilt = TiltLimits(max_tilt_rad, math.tan(max_tilt_rad), math.cos(max_tilt_rad) ** 2,
+                               0.25 * model.g, 2.0 * model.g)
+        self.limits = ErrorLimits(max_pos_err_m, max_alt_err_m, max_yaw_err_rad)
+        self.rate_filter = DesiredRateFilter(desired_rates, desired_rate_tau_s)
+        self.clock = SampleClock(dt_nominal_s, dt_max_s)
         self.fault_count = 0
         self._armed = False
         self.reset()
@@ -174,9 +235,8 @@ class Ismc:
         """Zero the integrators and the desired-rate filters (called while disarmed)."""
         self.int_pos = [0.0, 0.0, 0.0]          # int(e) N, E, D [m s]
         self.int_att = [0.0, 0.0, 0.0]          # int(e) phi, theta, psi [rad s]
-        self._t_prev_us: int | None = None
-        self._ang_d_prev: tuple[float, float] | None = None
-        self._ang_d_rate = [0.0, 0.0]
+        self.clock.reset()
+        self.rate_filter.reset()
         self.s_pos = (0.0, 0.0, 0.0)
         self.s_att = (0.0, 0.0, 0.0)
         self.desired_euler = (0.0, 0.0, 0.0)
@@ -198,51 +258,46 @@ class Ismc:
             self.fault_count += 1
             return ControlOutput(self.alloc.hover_volts, False, True)
 
-        # dt from the sample timestamps, clamped
-        if self._t_prev_us is None:
-            dt = self.dt_nominal_s
-        else:
-            dt = (est.time_us - self._t_prev_us) * 1e-6
-            dt = 0.0 if dt < 0.0 else self.dt_max_s if dt > self.dt_max_s else dt
-        self._t_prev_us = est.time_us
+        dt = self.clock.dt_s(est.time_us)
         sw = self.sw
         g = self.model.g
+        limits, tilt, surf = self.limits, self.tilt, self.pos
 
         # ---- outer loop: position surfaces (eq. 5.93-5.95 in NED)
         e = [pos[0] - ref.pos_ned_m[0], pos[1] - ref.pos_ned_m[1], pos[2] - ref.pos_ned_m[2]]
         eh = math.hypot(e[0], e[1])
-        h_free = eh <= self.max_pos_err_m
+        h_free = eh <= limits.max_pos_err_m
         if not h_free:
-            k = self.max_pos_err_m / eh
+            k = limits.max_pos_err_m / eh
             e[0] *= k
             e[1] *= k
-        v_free = -self.max_alt_err_m <= e[2] <= self.max_alt_err_m
+        v_free = -limits.max_alt_err_m <= e[2] <= limits.max_alt_err_m
         if not v_free:
-            e[2] = self.max_alt_err_m if e[2] > 0.0 else -self.max_alt_err_m
+            e[2] = limits.max_alt_err_m if e[2] > 0.0 else -limits.max_alt_err_m
         ip = self.int_pos
-        lim = self.pos_int_limit_m_s
+        lim = surf.int_limit
         acc = [0.0, 0.0, 0.0]
         s_out = [0.0, 0.0, 0.0]
         for j in range(3):
             if h_free if j < 2 else v_free:
                 i_j = ip[j] + e[j] * dt
                 ip[j] = -lim if i_j < -lim else lim if i_j > lim else i_j
-            lam = self.lam[j]
+            lam = surf.lam[j]
             de = vel[j] - ref.vel_ned_m_s[j]
             s = de + 2.0 * lam * e[j] + lam * lam * ip[j]
             s_out[j] = s
             acc[j] = (ref.accel_ned_m_s2[j] - 2.0 * lam * de - lam * lam * e[j]
-                      - self.k_p[j] * sw(s * self.inv_phi_p[j]))
+                      - surf.k[j] * sw(s * surf.inv_phi[j]))
         self.s_pos = (s_out[0], s_out[1], s_out[2])
 
         # ---- desired roll/pitch (eq. 5.76-5.78, heading frame, Z-Y-X)
         uz = g - acc[2]
-        uz = self._uz_min if uz < self._uz_min else self._uz_max if uz > self._uz_max else uz
+        uz = tilt.uz_min if uz < tilt.uz_min else tilt.uz_max if uz > tilt.uz_max else uz
         cpsi, spsi = math.cos(psi), math.sin(psi)
         a_f = cpsi * acc[0] + spsi * acc[1]
         a_r = -spsi * acc[0] + cpsi * acc[1]
         a_h = math.hypot(a_f, a_r)
-        a_lim = uz * self._tan_tilt
+        a_lim = uz * tilt.tan_tilt
         if a_h > a_lim:
             k = a_lim / a_h
             a_f *= k
@@ -250,18 +305,7 @@ class Ismc:
         theta_d = math.atan2(-a_f, uz)
         phi_d = math.atan2(a_r * math.cos(theta_d), uz)
         psi_d = ref.yaw_rad
-        # desired-angle derivatives
-        if self.desired_rates == "filtered":
-            prev = self._ang_d_prev
-            if prev is not None and dt > 0.0:
-                a = 1.0 / (self.tau_d + dt)
-                rd = self._ang_d_rate
-                rd[0] = (self.tau_d * rd[0] + (phi_d - prev[0])) * a
-                rd[1] = (self.tau_d * rd[1] + (theta_d - prev[1])) * a
-            self._ang_d_prev = (phi_d, theta_d)
-            dphi_d, dtheta_d = self._ang_d_rate
-        else:
-            dphi_d = dtheta_d = 0.0
+        dphi_d, dtheta_d = self.rate_filter.update(phi_d, theta_d, dt)
         self.desired_euler = (phi_d, theta_d, psi_d)
 
         # ---- inner loop: attitude surfaces (eq. 5.90-5.92)
@@ -270,31 +314,32 @@ class Ismc:
         qs_rc = q * sphi + r * cphi
         eul_rate = (p + math.tan(theta) * qs_rc, q * cphi - r * sphi, qs_rc / cth)   # eq. 3.27
         epsi = wrap_pi(psi - psi_d)
-        yaw_free = -self.max_yaw_err_rad <= epsi <= self.max_yaw_err_rad
+        yaw_free = -limits.max_yaw_err_rad <= epsi <= limits.max_yaw_err_rad
         if not yaw_free:
-            epsi = self.max_yaw_err_rad if epsi > 0.0 else -self.max_yaw_err_rad
+            epsi = limits.max_yaw_err_rad if epsi > 0.0 else -limits.max_yaw_err_rad
         ea = (phi - phi_d, theta - theta_d, epsi)
         dea = (eul_rate[0] - dphi_d, eul_rate[1] - dtheta_d, eul_rate[2] - ref.yaw_rate_rad_s)
         ia = self.int_att
-        lim = self.att_int_limit_rad_s
+        surf = self.att
+        lim = surf.int_limit
         va = [0.0, 0.0, 0.0]
         s_out = [0.0, 0.0, 0.0]
         for j in range(3):
             if j < 2 or yaw_free:
                 i_j = ia[j] + ea[j] * dt
                 ia[j] = -lim if i_j < -lim else lim if i_j > lim else i_j
-            lam = self.lam_a[j]
+            lam = surf.lam[j]
             s = dea[j] + 2.0 * lam * ea[j] + lam * lam * ia[j]
             s_out[j] = s
-            va[j] = -2.0 * lam * dea[j] - lam * lam * ea[j] - self.k_a[j] * sw(s * self.inv_phi_a[j])
+            va[j] = -2.0 * lam * dea[j] - lam * lam * ea[j] - surf.k[j] * sw(s * surf.inv_phi[j])
         self.s_att = (s_out[0], s_out[1], s_out[2])
         ixx, iyy, izz = self.model.inertia_kg_m2
         tx = ixx * va[0] - (iyy - izz) * q * r
         ty = iyy * va[1] - (izz - ixx) * r * p
         tz = izz * va[2] - (ixx - iyy) * p * q
         cc = cphi * cth
-        if cc < self._min_cos:
-            cc = self._min_cos
+        if cc < tilt.min_cos:
+            cc = tilt.min_cos
         thrust = self.model.mass_kg * uz / cc
         self.thrust_n = thrust
         self.torque_nm = (tx, ty, tz)
@@ -304,7 +349,6 @@ class Ismc:
             self.fault_count += 1
             self.int_pos = [0.0, 0.0, 0.0]
             self.int_att = [0.0, 0.0, 0.0]
-            self._ang_d_prev = None
-            self._ang_d_rate = [0.0, 0.0]
+            self.rate_filter.reset()
             return ControlOutput(self.alloc.hover_volts, False, True)
         return out

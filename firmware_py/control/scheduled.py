@@ -3,7 +3,7 @@
 Seed 001 sec. 6.1-6.2 and 6.4: the table holds one (x_eq, u_eq, K) per programmed reference
 and the law of eq. 6.11 / 6.30 flies the entry of the current reference. Here:
 
-* **Entry choice**: among the entries of the model the reference asks for (``attitude6``
+* **Entry choice** (``gain_schedule.py``): among the entries of the model the reference asks for (``attitude6``
   when the reference holds an attitude, else the position entries ``full12`` / ``full12i``),
   the one whose x_eq is nearest to the reference in its ``sched`` states (Euclidean, SI).
 * **Bumpless switch**: when the entry changes, the difference between the old entry's and
@@ -51,8 +51,9 @@ from quadsitl_common.rotations import wrap_pi
 
 from ..messages import Reference, StateEstimate
 from ..model import VehicleModel
-from .common import ControlOutput, all_finite
+from .common import ControlOutput, ErrorLimits, all_finite
 from .design.entry import GainEntry
+from .gain_schedule import FlatEntry, entry_problem, flatten, nearest_entry
 from .gramian_plan import GramianPlanner, Plan
 
 DEFAULT_BLEND_S = 0.3
@@ -61,29 +62,6 @@ DEFAULT_MAX_ALT_ERR_M = 0.5
 DEFAULT_MAX_YAW_ERR_RAD = math.radians(20.0)
 INTEGRAL_LIMITS = (2.0, 2.0, 1.0, 1.0)     # |iN|, |iE| [m s], |iD| [m s], |ipsi| [rad s]
 ALT_HOLD_OMEGA = 3.0                       # attitude hold: vertical poles [rad/s]
-POSITION_MODELS = ("full12", "full12i")
-# the states a reference names, so the ones an entry can be scheduled on
-SCHED_STATES = {"attitude6": (0, 1, 2), "full12": (0, 1, 2, 5), "full12i": (0, 1, 2, 5)}
-
-
-def entry_problem(i: int, e: GainEntry) -> str | None:
-    """Why this law cannot fly entry i as stored, or None (shapes, finiteness, sched, frame)."""
-    n = len(e.states)
-    K = np.asarray(e.K, dtype=float)
-    if K.shape != (4, n) or np.shape(e.u_eq) != (4,) or np.shape(e.x_eq) != (n,):
-        return (f"entry {i}: K {K.shape}, u_eq {np.shape(e.u_eq)}, x_eq {np.shape(e.x_eq)} do not "
-                f"fit model {e.model}")
-    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(e.u_eq)) and np.all(np.isfinite(e.x_eq))):
-        return f"entry {i} is not finite"
-    bad = [s for s in e.sched if s not in SCHED_STATES[e.model]]
-    if bad:
-        names = ", ".join(e.states[s] for s in SCHED_STATES[e.model])
-        return (f"entry {i}: scheduled on {', '.join(e.states[s] for s in bad)}; a {e.model} "
-                f"entry is scheduled on {names} (what a reference names)")
-    if e.model in POSITION_MODELS and np.any(np.asarray(e.x_eq, dtype=float)[3:] != 0.0):
-        return (f"entry {i}: a position entry is flown in the heading frame, so it must be "
-                f"designed level, at rest and at psi = 0 (X, Y, Z only schedule it)")
-    return None
 
 
 class Switch(NamedTuple):
@@ -92,6 +70,18 @@ class Switch(NamedTuple):
     to_index: int
     bump_v: float        # max over motors |u_old - u_new| at the switch (what blending hides)
     step_v: float        # max over motors |u(t) - u(t - dt)| actually output at the switch
+
+
+class Blend:
+    """The bumpless offset added to the output after a switch, decaying by `decay` per tick."""
+
+    def __init__(self, decay: float) -> None:
+        self.decay = decay             # exp(-dt / blend_s); 0: switch at once
+        self.reset()
+
+    def reset(self) -> None:
+        self.offset = [0.0, 0.0, 0.0, 0.0]
+        self.bump_v = 0.0              # raw bump of the last switch (what blending hid)
 
 
 class ScheduledStateFeedback:
@@ -117,23 +107,18 @@ class ScheduledStateFeedback:
         if not (max_pos_err_m > 0.0 and max_alt_err_m > 0.0 and 0.0 < max_yaw_err_rad <= math.pi):
             raise ValueError("error limits must be positive (yaw at most pi)")
         self.entries = list(entries)
-        self._rows = []
+        self._flat: list[FlatEntry] = []
         for i, e in enumerate(self.entries):
             why = entry_problem(i, e)
             if why:
                 raise ValueError(why)
-            self._rows.append(tuple(tuple(float(k) for k in row) for row in np.asarray(e.K, dtype=float)))
-        self._u_eq = [tuple(float(v) for v in e.u_eq) for e in self.entries]
-        self._x_eq = [tuple(float(v) for v in e.x_eq) for e in self.entries]
+            self._flat.append(flatten(e))
         self.model = model
         self.dt_s = float(dt_s)
-        self._decay = math.exp(-self.dt_s / blend_s) if blend_s > 0.0 else 0.0
-        self.max_pos_err_m = float(max_pos_err_m)
-        self.max_alt_err_m = float(max_alt_err_m)
-        self.max_yaw_err_rad = float(max_yaw_err_rad)
+        self._blend = Blend(math.exp(-self.dt_s / blend_s) if blend_s > 0.0 else 0.0)
+        self.limits = ErrorLimits(float(max_pos_err_m), float(max_alt_err_m), float(max_yaw_err_rad))
         self.battery_weighting = battery_weighting
         self.gramian_s = float(gramian_s)
-        self._g = model.g
         self._ff_down = tuple(-model.mass_kg / (4.0 * model.g * c) for c in model.c_kgf_per_v)
         b = 4.0 * float(np.mean(model.c_kgf_per_v)) * model.g / model.mass_kg   # W' per common volt
         w = ALT_HOLD_OMEGA
@@ -149,14 +134,13 @@ class ScheduledStateFeedback:
     def reset(self) -> None:
         """Integrators, blending and plans start from zero (at every arming)."""
         self.active: int | None = None
-        self._offset = [0.0, 0.0, 0.0, 0.0]
+        self._blend.reset()
         self._integral = [0.0, 0.0, 0.0, 0.0]       # N, E, D [m s], yaw [rad s]
         self._alt_integral = 0.0
         self._plan: Plan | None = None
         self._m = [1.0, 1.0, 1.0, 1.0]
         self._last = None
         self._saturated = False
-        self._switch_bump = 0.0
         self.last_error: tuple[float, ...] = ()
 
     @property
@@ -174,34 +158,8 @@ class ScheduledStateFeedback:
 
     # ------------------------------------------------------------------ law
     def choose(self, ref: Reference) -> int:
-        """Index of the entry for this reference: among the entries of the reference's mode, the
-        one whose x_eq is nearest in its sched states; an entry without sched states applies
-        everywhere and is the fallback, flown only when its mode has no scheduled entry."""
-        attitude = ref.attitude_rad is not None
-        if attitude:
-            target = (*ref.attitude_rad, 0.0, 0.0, 0.0)
-        else:
-            target = (*ref.pos_ned_m, 0.0, 0.0, ref.yaw_rad)
-        best, best_d, fallback = None, math.inf, None
-        for i, e in enumerate(self.entries):
-            if (e.model == "attitude6") != attitude:
-                continue
-            if not e.sched:
-                fallback = i if fallback is None else fallback
-                continue
-            xe = self._x_eq[i]
-            d = 0.0
-            for s in e.sched:
-                dv = xe[s] - target[s]
-                d += (wrap_pi(dv) if (attitude and s <= 2) or (not attitude and s == 5) else dv) ** 2
-            if d < best_d:
-                best, best_d = i, d
-        if best is None:
-            best = fallback
-        if best is None:
-            raise ValueError("no attitude6 entry in the gain table for attitude hold" if attitude
-                             else "no full12 entry in the gain table for position control")
-        return best
+        """Index of the entry for this reference (``gain_schedule.nearest_entry``)."""
+        return nearest_entry(self.entries, self._flat, ref)
 
     def update(self, est: StateEstimate, ref: Reference) -> ControlOutput:
         if not self.armed:
@@ -216,6 +174,7 @@ class ScheduledStateFeedback:
         if i != self.active and self._law(i, est, ref, commit=False) is None:
             self.fault_count += 1               # non-finite input: no switch, no plan on it
             return ControlOutput(self._hover(), False, True)
+        blend = self._blend
         if i != self.active:
             previous, bump, diff = self.active, 0.0, None
             if self.entries[i].method == "gramian":
@@ -231,8 +190,8 @@ class ScheduledStateFeedback:
                 new = self._law(i, est, ref, commit=False)
                 if new is not None and self._last is not None:
                     diff = [a - b for a, b in zip(self._last, new)]
-                    if self._decay:
-                        self._offset = list(diff)     # replaces: _last already holds it
+                    if blend.decay:
+                        blend.offset = list(diff)     # replaces: _last already holds it
             elif self.active is not None and \
                     (self.entries[self.active].model == "attitude6") != (ref.attitude_rad is not None):
                 # a change of mode (attitude hold <-> position): the old law has no meaning at
@@ -242,8 +201,8 @@ class ScheduledStateFeedback:
                 new = self._law(i, est, ref, commit=False)
                 if new is not None and self._last is not None:
                     diff = [a - b for a, b in zip(self._last, new)]
-                    if self._decay:
-                        self._offset = list(diff)
+                    if blend.decay:
+                        blend.offset = list(diff)
             else:
                 old = (self._law(self.active, est, ref, commit=False)
                        if self.active is not None else None)
@@ -252,18 +211,18 @@ class ScheduledStateFeedback:
                 new = self._law(i, est, ref, commit=False)
                 if old is not None and new is not None:
                     diff = [a - b for a, b in zip(old, new)]
-                    if self._decay:
-                        self._offset = [o + d for o, d in zip(self._offset, diff)]
+                    if blend.decay:
+                        blend.offset = [o + d for o, d in zip(blend.offset, diff)]
             if diff is not None:
                 bump = float(max(abs(d) for d in diff))
-            self._switch_bump = bump
+            blend.bump_v = bump
         out = self._law(i, est, ref)
         if out is None:
             self.fault_count += 1
             return ControlOutput(self._hover(), False, True)
-        volts = [u + o for u, o in zip(out, self._offset)]
-        if self._decay:
-            self._offset = [o * self._decay for o in self._offset]
+        volts = [u + o for u, o in zip(out, blend.offset)]
+        if blend.decay:
+            blend.offset = [o * blend.decay for o in blend.offset]
         sat = False
         for k, v in enumerate(volts):
             if v < V_MIN:
@@ -273,7 +232,7 @@ class ScheduledStateFeedback:
         if previous is not None:
             step = max(abs(a - b) for a, b in zip(volts, self._last)) if self._last else 0.0
             self.switch_log.append(Switch(est.time_us, previous, i,
-                                          self._switch_bump, step))
+                                          blend.bump_v, step))
         self._saturated = sat
         self._last = volts
         return ControlOutput((volts[0], volts[1], volts[2], volts[3]), sat, False)
@@ -288,7 +247,7 @@ class ScheduledStateFeedback:
                   else self._position_error(i, est, ref, commit))
         if dx is None:
             return None
-        rows = self._rows[i]
+        rows = self._flat[i].rows
         plan = self._plan if (i == self.active and self._plan is not None) else None
         if plan is not None:
             n = len(dx)
@@ -328,18 +287,20 @@ class ScheduledStateFeedback:
         en, ee, ed = pn - rn, pe - re, pd - rd
         eh = math.hypot(en, ee)
         clamped = False
-        if eh > self.max_pos_err_m:
-            k = self.max_pos_err_m / eh
+        limits = self.limits
+        if eh > limits.max_pos_err_m:
+            k = limits.max_pos_err_m / eh
             en, ee, clamped = en * k, ee * k, True
-        lim = self.max_alt_err_m
+        lim = limits.max_alt_err_m
         if abs(ed) > lim:
             ed, clamped = math.copysign(lim, ed), True
         epsi = wrap_pi(psi - ref.yaw_rad)
-        lim = self.max_yaw_err_rad
+        lim = limits.max_yaw_err_rad
         if abs(epsi) > lim:
             epsi, clamped = math.copysign(lim, epsi), True
-        g = self._g
-        xe = self._x_eq[i]
+        g = self.model.g
+        flat = self._flat[i]
+        xe = flat.x_eq
         dvn, dve = vn - vrn, ve - vre
         dx = [c * en + s * ee, -s * en + c * ee, ed,
               phi - ((-s * an + c * ae) / g + xe[3]),
@@ -356,7 +317,7 @@ class ScheduledStateFeedback:
                     lim = INTEGRAL_LIMITS[k]
                     it[k] = -lim if v < -lim else lim if v > lim else v
             dx += [c * it[0] + s * it[1], -s * it[0] + c * it[1], it[2], it[3]]
-        u0 = [u + ff * ad for u, ff in zip(self._u_eq[i], self._ff_down)]
+        u0 = [u + ff * ad for u, ff in zip(flat.u_eq, self._ff_down)]
         return dx, u0
 
     def _attitude_error(self, i: int, est: StateEstimate, ref: Reference, commit: bool):
@@ -370,7 +331,7 @@ class ScheduledStateFeedback:
         # collective: hover volts for the tilted thrust, plus a vertical PID (poles at -omega)
         tilt = max(math.cos(phi) * math.cos(theta), 0.5)
         ez = pd - rd
-        lim = self.max_alt_err_m
+        lim = self.limits.max_alt_err_m
         ez = -lim if ez < -lim else lim if ez > lim else ez
         if commit and not self._saturated:
             self._alt_integral = min(max(self._alt_integral + ez * self.dt_s, -1.0), 1.0)

@@ -91,7 +91,7 @@ def test_ismc_integral_action_returns_to_the_setpoint_after_the_disturbance():
     assert np.abs(tr.pos[:, 0]).max() < 0.15
     assert np.abs(tr.pos[tr.window(25.0), 0]).max() < 0.005
     # at rest on the surface s = lambda^2 int(e) and k tanh(s / Phi) carries the 0.5 m/s^2
-    lam, k, phi = ctrl.lam[0], ctrl.k_p[0], 1.0 / ctrl.inv_phi_p[0]
+    lam, k, phi = ctrl.pos.lam[0], ctrl.pos.k[0], 1.0 / ctrl.pos.inv_phi[0]
     assert ctrl.int_pos[0] == pytest.approx(phi * math.atanh(0.5 / k) / lam ** 2, rel=0.05)
 
 

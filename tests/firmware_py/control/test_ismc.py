@@ -85,15 +85,15 @@ def test_tilt_is_limited(ctrl):
     ctrl.update(est(), Reference((50.0, 50.0, -2.0), accel_ned_m_s2=(30.0, 30.0, 0.0)))
     phi_d, theta_d, _ = ctrl.desired_euler
     tilt = math.acos(math.cos(phi_d) * math.cos(theta_d))
-    assert tilt == pytest.approx(ctrl.max_tilt_rad, rel=1e-6)
+    assert tilt == pytest.approx(ctrl.tilt.max_tilt_rad, rel=1e-6)
 
 
 def test_integrators_grow_with_a_steady_error_and_are_clamped(ctrl):
     run(ctrl, est(pos=(0.2, 0.0, -2.0)), ticks=400)          # 1 s at 400 Hz
     assert ctrl.int_pos[0] == pytest.approx(0.2, rel=1e-6)    # int(e) = 0.2 m x 1 s
     run(ctrl, est(pos=(0.2, 0.0, -2.0), time_us=1_000_000), ticks=40000)
-    assert ctrl.int_pos[0] == pytest.approx(ctrl.pos_int_limit_m_s)
-    assert max(abs(v) for v in ctrl.int_att) <= ctrl.att_int_limit_rad_s
+    assert ctrl.int_pos[0] == pytest.approx(ctrl.pos.int_limit)
+    assert max(abs(v) for v in ctrl.int_att) <= ctrl.att.int_limit
 
 
 def test_integrators_reset_while_disarmed(ctrl):
@@ -106,7 +106,7 @@ def test_integrators_reset_while_disarmed(ctrl):
     assert ctrl.int_pos == [0.0, 0.0, 0.0]
     ctrl.armed = True
     ctrl.update(est(pos=(0.2, -0.1, -1.9)), REF)
-    assert abs(ctrl.int_pos[0]) <= 0.2 * ctrl.dt_nominal_s + 1e-12     # one tick's worth
+    assert abs(ctrl.int_pos[0]) <= 0.2 * ctrl.clock.nominal_s + 1e-12     # one tick's worth
 
 
 def test_explicit_reset_zeroes_the_integrators(ctrl):
@@ -158,11 +158,11 @@ def test_filtered_desired_rate_follows_a_moving_desired_angle():
     # a step in position makes theta_d jump, whose filtered derivative then decays
     c.update(est(time_us=0), REF)
     c.update(est(time_us=2500), Reference((0.3, 0.0, -2.0)))
-    rate = c._ang_d_rate[1]
+    rate = c.rate_filter.rate[1]
     assert rate < 0.0                      # theta_d went negative
     for k in range(2, 200):
         c.update(est(time_us=2500 * k), Reference((0.3, 0.0, -2.0)))
-    assert abs(c._ang_d_rate[1]) < 0.01 * abs(rate)
+    assert abs(c.rate_filter.rate[1]) < 0.01 * abs(rate)
 
 
 def test_yaw_error_is_limited_and_not_integrated_outside_the_limit(ctrl):
@@ -170,6 +170,6 @@ def test_yaw_error_is_limited_and_not_integrated_outside_the_limit(ctrl):
     assert ctrl.int_att[2] == 0.0
     torque_big = ctrl.torque_nm[2]
     ctrl.reset()
-    run(ctrl, est(euler=(0.0, 0.0, ctrl.max_yaw_err_rad)), ticks=1)
+    run(ctrl, est(euler=(0.0, 0.0, ctrl.limits.max_yaw_err_rad)), ticks=1)
     assert ctrl.torque_nm[2] == pytest.approx(torque_big)
     assert not big.saturated

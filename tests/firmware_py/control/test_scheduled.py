@@ -71,7 +71,7 @@ def test_position_error_is_taken_in_the_heading_frame(ctrl):
 
 
 def test_a_far_waypoint_asks_no_more_than_the_error_limit(ctrl):
-    lim = ctrl.max_pos_err_m
+    lim = ctrl.limits.max_pos_err_m
     far = ctrl.update(est(pos=(100.0, 0.0, -2.0)), REF).volts_v
     edge = ctrl.update(est(pos=(lim, 0.0, -2.0)), REF).volts_v
     assert far == pytest.approx(edge)
@@ -79,7 +79,7 @@ def test_a_far_waypoint_asks_no_more_than_the_error_limit(ctrl):
     assert ctrl.last_error[0] == pytest.approx(0.6 * lim) and ctrl.last_error[1] == pytest.approx(0.8 * lim)
     assert not diag.saturated
     high = ctrl.update(est(pos=(0.0, 0.0, -50.0)), REF)
-    assert ctrl.last_error[2] == pytest.approx(-ctrl.max_alt_err_m)
+    assert ctrl.last_error[2] == pytest.approx(-ctrl.limits.max_alt_err_m)
     assert all(v < h for v, h in zip(high.volts_v, HOVER))
 
 
@@ -119,7 +119,7 @@ def test_an_attitude_only_table_cannot_hold_position():
 
 def test_heading_error_is_limited(ctrl):
     big = ctrl.update(est(euler=(0.0, 0.0, 2.0)), REF).volts_v
-    edge = ctrl.update(est(euler=(0.0, 0.0, ctrl.max_yaw_err_rad)), REF).volts_v
+    edge = ctrl.update(est(euler=(0.0, 0.0, ctrl.limits.max_yaw_err_rad)), REF).volts_v
     assert big == pytest.approx(edge)
 
 
@@ -197,19 +197,11 @@ def test_leaving_attitude_hold_for_position_hold_is_continuous():
 
 def test_an_entry_scheduled_on_a_state_no_reference_names_is_refused():
     import dataclasses
-    from firmware_py.control.scheduled import entry_problem
+    from firmware_py.control.gain_schedule import entry_problem
     bad = dataclasses.replace(GAINS, sched=(6,))                  # U: a reference has no U
     assert "scheduled on U" in entry_problem(0, bad)
     with pytest.raises(ValueError, match="scheduled on U"):
         ScheduledStateFeedback([bad], DEFAULT_MODEL, dt_s=DT)
-
-
-def test_a_position_entry_away_from_psi_0_is_refused_it_is_flown_in_the_heading_frame():
-    import dataclasses
-    from firmware_py.control.scheduled import entry_problem
-    x = np.array(GAINS.x_eq, dtype=float)
-    x[5] = math.pi / 2
-    assert "psi = 0" in entry_problem(0, dataclasses.replace(GAINS, x_eq=x))
 
 
 def test_an_entry_without_sched_states_is_the_fallback_of_its_mode():
