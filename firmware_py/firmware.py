@@ -12,7 +12,7 @@ from typing import Callable
 
 from . import boot
 from .command_schedule import CommandSchedule, parse_schedule
-from .hal import Hal
+from .hal import Hal, SimLink, StorageError
 from .hal.sitl import MonotonicTimer
 from .hal.storage import FileStorage, StorageFileMismatch, move_aside
 from .navigation.commander import Commander
@@ -88,11 +88,11 @@ def preload_mission(opts: FirmwareOptions, items, say) -> None:
 class Firmware:
     """Boot (EEPROM, parameters, gains, estimator, commander, services) and the per-frame step.
 
-    ``make_sim(loop_hz, system_id)`` returns the sim link (SensorInput + PwmOut + ``clock`` +
-    ``stats``); ``make_links(system_id)`` the GCS links. Raises BootError when it cannot start.
+    ``make_sim(loop_hz, system_id)`` returns the sim link (``hal.SimLink``: sensors, PWM out,
+    clock, input stats); ``make_links(system_id)`` the GCS links. Raises BootError when it cannot start.
     """
 
-    def __init__(self, opts: FirmwareOptions, *, make_sim: Callable, make_links: Callable,
+    def __init__(self, opts: FirmwareOptions, *, make_sim: Callable[[int, int], SimLink], make_links: Callable,
                  say: Callable[[str], None], log: Callable[[str], None]):
         if not 0 <= opts.instance <= 200:
             raise BootError("--instance must be in 0..200")
@@ -126,11 +126,11 @@ class Firmware:
         estimator = boot.build_estimator(params, model, loop_hz)
         vehicle_ref = []
         notify = lambda sev, text: vehicle_ref[0].notify(sev, text)   # noqa: E731
-        # the mission protocol (gcs/missions.py): the navigator flies the MissionService's mission
-        missions = boot.build_missions(eeprom, dataman, system_id=sysid, notify=notify, say=say)
-        commander = Commander(params, notify, missions=missions,
+        commander = Commander(params, notify,
                               attitude_capable=lambda: vehicle_ref[0].controller.holds_attitude,
                               controller_problem=lambda: boot.controller_problem(params, gains))
+        # the mission protocol (gcs/missions.py) hands the stored mission and every upload to the navigator
+        missions = boot.build_missions(eeprom, dataman, navigator=commander, system_id=sysid, notify=notify, say=say)
         timer = MonotonicTimer()
         extra = []
         if opts.debug_slow_task_us > 0:
@@ -183,14 +183,14 @@ class Firmware:
         try:
             self.params.save()
             self.storage.flush()
-        except Exception as exc:        # a failing EEPROM file: say so, the run is over anyway
+        except (StorageError, OSError) as exc:   # a failing EEPROM file: say so, the run is over anyway
             say(f"error: parameters not saved at shutdown: {exc}")
         st = self.vehicle.scheduler
         bad = dict(self.sim.stats.counts, **self.vehicle.services.bad)
         say(f"stopped at t={self.hal.clock.now_us() / 1e6:.3f} s after {st.tick_count} ticks, "
             f"{st.overruns()} overruns, load {st.load * 100:.0f} %, bad input: {bad or 'none'}")
-        timing = getattr(self.sim, "timing_report", None)       # real time only
+        timing = self.sim.timing_report()       # real time only
         if timing is not None:
-            say(timing())
+            say(timing)
         say("task mean/max us (overruns): " + ", ".join(
             f"{name} {ts.mean_us:.0f}/{ts.max_us} ({ts.overruns})" for name, ts in st.stats.items()))

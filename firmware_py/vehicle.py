@@ -11,13 +11,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from quadsitl_common.geodesy import ned_to_geodetic
 
 from .control.common import IdleLaw
-from .hal import Hal
+from .hal import Hal, StorageError
 from .messages import SensorFrame, StateEstimate
 from .scheduler import Scheduler, Task
+
+if TYPE_CHECKING:
+    from .estimation.estimator import Estimator
 
 MAV_SEVERITY = {"emergency": 0, "alert": 1, "critical": 2, "error": 3, "warning": 4, "notice": 5,
                 "info": 6}
@@ -34,6 +38,12 @@ def navigator_rate_hz(loop_rate_hz: int) -> int:
     return next(r for r in range(min(NAVIGATOR_MAX_HZ, int(loop_rate_hz)), 0, -1) if loop_rate_hz % r == 0)
 
 
+@runtime_checkable
+class SteersToEulerAngles(Protocol):
+    """A law that computes the attitude it steers to (the ISMC's desired angles)."""
+    desired_euler: tuple[float, float, float]
+
+
 @dataclass
 class Outputs:
     volts: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
@@ -42,7 +52,7 @@ class Outputs:
 
 
 class Vehicle:
-    def __init__(self, hal: Hal, *, params, estimator, controller_factory, pwm_mapper, commander,
+    def __init__(self, hal: Hal, *, params, estimator: Estimator, controller_factory, pwm_mapper, commander,
                  loop_rate_hz: int, timer, log=print, extra_tasks=()):
         self.hal = hal
         self.params = params
@@ -135,12 +145,7 @@ class Vehicle:
 
     def run_battery_monitor(self) -> None:
         """Feed the battery failsafe: the state of charge of the emptiest pack (-1: unknown)."""
-        if not hasattr(self.commander, "battery"):
-            return
-        try:
-            packs = self.batteries()
-        except AttributeError:          # a HAL without battery input
-            packs = []
+        packs = self.batteries()
         known = [b.remaining for b in packs if math.isfinite(b.remaining) and b.remaining >= 0.0]
         self.commander.battery(min(known) if known else -1.0)
         if len(packs) == 4:                 # one pack per motor: Bar-Shalom's M (seed 001 eq. 6.44)
@@ -149,7 +154,7 @@ class Vehicle:
     def run_param_save(self) -> None:
         try:
             self.params.save()
-        except Exception as exc:   # a full or failing EEPROM must not stop the loop
+        except (StorageError, OSError) as exc:   # a full or failing EEPROM must not stop the loop
             self.notify("error", f"parameter save failed: {exc}"[:50])
 
     # ------------------------------------------------------------------ views for services
@@ -168,7 +173,7 @@ class Vehicle:
     def estimator_test_ratios(self) -> tuple[float, float]:
         """(GPS velocity, GPS horizontal position) innovation test ratios of the last fix."""
         e = self.estimator
-        return getattr(e, "gps_vel_test_ratio", 0.0), getattr(e, "gps_pos_test_ratio", 0.0)
+        return e.gps_vel_test_ratio, e.gps_pos_test_ratio
 
     def attitude_target(self) -> tuple[float, float, float] | None:
         """The attitude the controller steers to (roll, pitch, yaw rad): the ISMC's desired
@@ -177,12 +182,14 @@ class Vehicle:
             return None
         if self.reference.attitude_rad is not None:       # ALTCTL: the attitude it holds
             return tuple(self.reference.attitude_rad)
-        desired = getattr(self.controller, "desired_euler", None)
-        return tuple(desired) if desired is not None else (0.0, 0.0, self.reference.yaw_rad)
+        if isinstance(self.controller, SteersToEulerAngles):
+            return tuple(self.controller.desired_euler)
+        return (0.0, 0.0, self.reference.yaw_rad)
 
     def truth(self):
-        """The plant's last HIL_STATE_QUATERNION (SITL only; None on a HAL without one)."""
-        return getattr(self.hal.sensors, "truth", None)
+        """The plant's last HIL_STATE_QUATERNION (None before the first, or from a sim link
+        that has no truth)."""
+        return self.hal.sensors.truth
 
     def load(self) -> float:
         return self.scheduler.load
@@ -190,14 +197,13 @@ class Vehicle:
     def loop_timing(self) -> tuple[int, int, float]:
         """(task overruns, ticks started > 0.5 ms late, p99 tick-start lateness us); the last
         two from the real-time pacer (hal/pacing.py), zero in lockstep."""
-        pacer = getattr(self.hal.sensors, "pacer", None)
+        pacer = self.hal.sensors.pacer
         if pacer is None:
             return self.scheduler.overruns(), 0, 0.0
         return self.scheduler.overruns(), pacer.late_count, pacer.lateness_percentiles_us()[1]
 
     def bad_input_count(self) -> int:
-        stats = getattr(self.hal.sensors, "stats", None)
-        return sum(stats.counts.values()) if stats is not None else 0
+        return sum(self.hal.sensors.stats.counts.values())
 
     def geodetic(self):
         est = self.estimate

@@ -15,7 +15,7 @@ class InProcessSimLink(SimEndpoint):
     """SensorInput + PwmOut whose transport is the caller: it drives the ticks itself."""
 
     def __init__(self, *, system_id: int = 1):
-        super().__init__(system_id=system_id, lockstep=True)
+        super().__init__(system_id=system_id)
         self.outbox: bytes | None = None
 
     def wait_frame(self):

@@ -32,6 +32,10 @@ class SimClock:
     def now_us(self) -> int:
         return self.time_us
 
+    def on_sample(self, time_us: int) -> None:
+        """A new HIL_SENSOR: the plant's time is the firmware's."""
+        self.time_us = time_us
+
 
 @dataclass
 class InputStats:
@@ -57,14 +61,15 @@ def _finite(*values) -> bool:
 class SimEndpoint:
     """Decodes the plant's datagrams into sensor frames and encodes the replies.
 
-    ``clock`` is the firmware's time base: the plant's time_usec in lockstep, a wall clock
-    given by the transport in real time.
+    ``clock`` is the firmware's time base: by default the plant's time_usec (lockstep); the
+    real-time link gives a wall clock whose ``on_sample`` ignores the plant's time, and
+    replies without the LOCKSTEP flag (``actuator_flags``).
     """
 
     pacer = None                            # real time: the TickPacer (hal/pacing.py)
+    actuator_flags = LOCKSTEP_FLAG          # HIL_ACTUATOR_CONTROLS.flags of every reply
 
-    def __init__(self, *, system_id: int = 1, lockstep: bool = True, clock=None):
-        self.lockstep = lockstep
+    def __init__(self, *, system_id: int = 1, clock=None):
         self.codec = sc.SimCodec(system_id, mavlink.MAV_COMP_ID_AUTOPILOT1)
         self.clock = clock if clock is not None else SimClock()
         self.stats = InputStats()
@@ -150,8 +155,7 @@ class SimEndpoint:
             b = self._sanitised("baro", (m.abs_pressure, m.temperature))
             baro = BaroSample(t, b[0] * 100.0, b[1]) if b is not None else None
         self._last_sensor_us = t
-        if self.lockstep:
-            self.clock.time_us = t
+        self.clock.on_sample(t)
         gps, self._pending_gps = self._pending_gps, None
         return SensorFrame(ImuSample(t, accel, gyro), mag, baro, gps)
 
@@ -160,10 +164,10 @@ class SimEndpoint:
         """This tick's HIL_ACTUATOR_CONTROLS (kept for a resend)."""
         controls = [min(max((p - 1000.0) / 1000.0, 0.0), 1.0) for p in pwm_us]
         controls.extend(_UNUSED_CONTROLS[:16 - len(controls)])
-        t = self._last_sensor_us if self.lockstep else self.clock.now_us()
-        self._last_reply = self.codec.pack(sc.HIL_ACTUATOR_CONTROLS, max(t, 0), controls,
-                                           MAV_MODE_FLAG_SAFETY_ARMED if armed else 0,
-                                           LOCKSTEP_FLAG if self.lockstep else 0)
+        # lockstep: the clock is the sample's time_usec, so the reply carries the sample's
+        self._last_reply = self.codec.pack(sc.HIL_ACTUATOR_CONTROLS, max(self.clock.now_us(), 0),
+                                           controls, MAV_MODE_FLAG_SAFETY_ARMED if armed else 0,
+                                           self.actuator_flags)
         return self._last_reply
 
     def heartbeat(self) -> bytes:
@@ -172,3 +176,7 @@ class SimEndpoint:
 
     def batteries(self) -> list[BatterySample]:
         return [self._batteries[k] for k in sorted(self._batteries)]
+
+    def timing_report(self) -> str | None:
+        """Lockstep has no tick timing to report (the plant is the clock)."""
+        return None

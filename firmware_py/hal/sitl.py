@@ -37,14 +37,17 @@ class WallClock:
     def now_us(self) -> int:
         return (time.monotonic_ns() - self._t0) // 1000
 
+    def on_sample(self, time_us: int) -> None:
+        """The plant's sample times are not this clock (the sim link's hook)."""
+
 
 class UdpSimLink(SimEndpoint):
     """SensorInput + PwmOut over the plant's UDP sim port, in lockstep: block for the next
     HIL_SENSOR, one tick per new sample, one reply per tick."""
 
     def __init__(self, plant_addr: tuple[str, int], *, bind_addr: tuple[str, int] = ("127.0.0.1", 0),
-                 system_id: int = 1, lockstep: bool = True, clock=None):
-        super().__init__(system_id=system_id, lockstep=lockstep, clock=clock)
+                 system_id: int = 1, clock=None):
+        super().__init__(system_id=system_id, clock=clock)
         self.plant_addr = plant_addr
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(bind_addr)
@@ -101,11 +104,12 @@ class UdpRealtimeSimLink(UdpSimLink):
     busy-waiting the last ``spin_s``; ``pacer`` holds the lateness statistics that the shutdown
     line, SYS_STATUS and `make bench` report."""
 
+    actuator_flags = 0                        # no LOCKSTEP flag: the plant does not wait for us
+
     def __init__(self, plant_addr: tuple[str, int], *, loop_rate_hz: float = 400.0,
                  bind_addr: tuple[str, int] = ("127.0.0.1", 0), system_id: int = 1,
                  spin_s: float = DEFAULT_SPIN_S):
-        super().__init__(plant_addr, bind_addr=bind_addr, system_id=system_id, lockstep=False,
-                         clock=WallClock())
+        super().__init__(plant_addr, bind_addr=bind_addr, system_id=system_id, clock=WallClock())
         self.pacer = TickPacer(1.0 / loop_rate_hz, spin_s=spin_s)
         self.sock.settimeout(0.0)             # never blocks: the pacer waits
         self._frame: SensorFrame | None = None

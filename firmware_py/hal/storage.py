@@ -18,12 +18,14 @@ import os
 from pathlib import Path
 from typing import Callable
 
+from . import StorageError
+
 LINE_BYTES = 64          # ArduPilot SITL/ChibiOS use 1 << 5 .. 1 << 9 byte lines; 64 is an EEPROM page
 ERASED = 0xFF            # what an erased EEPROM cell reads
 FAULT_EXIT_CODE = 70     # EX_SOFTWARE: what a test runner sees when the default power cut fires
 
 
-class PowerCut(RuntimeError):
+class PowerCut(StorageError, RuntimeError):
     """The emulated power was cut during a flush; the storage must not be used again."""
 
 

@@ -38,7 +38,7 @@ import zlib
 from dataclasses import dataclass, field, replace
 from typing import Callable
 
-from ..hal import Storage
+from ..hal import Storage, StorageError
 from .boards import BOARDS, board_named
 
 MAGIC = b"QSIT"
@@ -56,7 +56,7 @@ _AREA_TAGS = {"params": b"PARM", "gains": b"GAIN", "mission": b"MISN"}
 _AREA_LABELS = {"params": "parameter set", "gains": "gain table", "mission": "mission"}
 
 
-class EepromError(Exception):
+class EepromError(StorageError):
     """Base of the errors of this module."""
 
 
