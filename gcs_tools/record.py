@@ -186,6 +186,40 @@ class Recorder:
                 self._flushed_s = now
 
 
+class TlogRecorder:
+    """Record what a bare pymavlink connection receives into a .tlog, as MAVProxy does (pymavlink's
+    own ``setup_logfile`` only records on serial/TCP links, not on ``udpin``: ``mavudp.recv_msg``
+    never writes it); :class:`Recorder` is the same for a :class:`~gcs_tools.link.Link`.
+
+    Each record is the 8-byte big-endian wall-clock time in microseconds then the message
+    bytes. Use as a context manager, or call :meth:`close`::
+
+        with TlogRecorder(gcs.conn, "flight.tlog"):
+            ...fly...
+    """
+
+    def __init__(self, conn, path):
+        self.conn = conn
+        self.file = open(path, "wb")
+        conn.message_hooks.append(self._hook)
+
+    def _hook(self, conn, msg) -> None:
+        if msg.get_type() == "BAD_DATA" or self.file.closed:
+            return
+        tm.write_tlog_record(self.file, msg, time.time())     # a tlog stamps wall time (UNIX us)
+
+    def close(self) -> None:
+        if self._hook in self.conn.message_hooks:
+            self.conn.message_hooks.remove(self._hook)
+        self.file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 class DisarmWatch:
     """True once the target vehicle has been seen armed and then disarmed."""
 

@@ -36,9 +36,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import metrics as mt
-from .flightlog import FlightLog, FlightLogError, load
+from .flightlog import FlightLog, FlightLogError
 from .report_metrics import compute_metrics
 from .report_plots import Figures, plot_all
+from .tlog_reader import load
 
 PROG = "quadsitl report"
 

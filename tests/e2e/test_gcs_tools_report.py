@@ -7,8 +7,9 @@ import pytest
 
 from gcs_tools import metrics as mt
 from gcs_tools import report
-from gcs_tools.flightlog import TlogRecorder, load
+from gcs_tools.record import TlogRecorder
 from gcs_tools.report_metrics import compute_metrics
+from gcs_tools.tlog_reader import load
 from tests.ground_station import M, GroundStation
 from tests.e2e.sitl_run import Sitl
 

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from tests.gcs_tools.test_flightlog import PX4_LOITER, PX4_TAKEOFF, Tlog, M
+from tests.gcs_tools.tlogs import PX4_LOITER, PX4_TAKEOFF, Tlog, M
 
 PX4_LAND = (4 << 16) | (6 << 24)
 TAU_S = 1.0              # first-order climb: t_s(2%) = tau ln 50

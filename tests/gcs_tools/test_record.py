@@ -3,11 +3,13 @@ back, the truth-stream request (refusal is a warning), --until-disarmed, SIGTERM
 import argparse
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import threading
 import time
 
+import numpy as np
 import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
@@ -15,6 +17,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from gcs_tools import record
 from gcs_tools import telemetry as tm
 from gcs_tools.link import Link
+from gcs_tools.tlog_reader import load
 from tests.conftest import free_udp_port
 
 M = mavlink
@@ -238,3 +241,22 @@ def test_sigterm_before_any_vehicle_stops_at_once_and_leaves_nothing(tmp_path, p
             p.kill()
     assert p.returncode == 0, err
     assert "nothing recorded" in out and not path.exists()
+
+
+def test_recorder_writes_what_a_live_connection_receives(tmp_path):
+    class FakeConn:
+        message_hooks = []
+
+    conn, mav = FakeConn(), M.MAVLink(None, srcSystem=1, srcComponent=1)
+    path = tmp_path / "live.tlog"
+    with record.TlogRecorder(conn, path):
+        for t_ms in (0, 50, 100):
+            msg = mav.attitude_encode(t_ms, 0, 0, 0, 0, 0, 0)
+            msg.pack(mav)                              # as received: the frame bytes are set
+            for hook in conn.message_hooks:
+                hook(conn, msg)
+    assert conn.message_hooks == []
+    hb = mav.heartbeat_encode(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, 0, 0, 0)
+    with open(path, "ab") as f:                        # the autopilot id comes from a heartbeat
+        f.write(struct.pack(">Q", 0) + hb.pack(mav))
+    np.testing.assert_allclose(load(path).get("ATTITUDE").time_s, [0.0, 0.05, 0.1])

@@ -6,10 +6,10 @@ import re
 import pytest
 
 from gcs_tools import report
-from gcs_tools.flightlog import load
 from gcs_tools.report_metrics import compute_metrics
+from gcs_tools.tlog_reader import load
 from tests.gcs_tools.synthetic_flight import TAU_S, fly_synthetic
-from tests.gcs_tools.test_flightlog import Tlog
+from tests.gcs_tools.tlogs import Tlog
 
 
 def cli(argv):

@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from gcs_tools.flightlog import load
 from gcs_tools.report_metrics import compute_metrics
+from gcs_tools.tlog_reader import load
 from tests.gcs_tools.synthetic_flight import SWAY_M, TAU_S, fly_synthetic
 
 
