@@ -1,12 +1,13 @@
 """MAVFTP server (mavlink.io/en/services/ftp.html) over a small virtual file system, PX4 flavour.
 
+The files, directories and what may change are ``ftp_files.py``; this room is the protocol:
+sessions, reads, bursts, write buffers and the replies.
+
 Pure logic: :meth:`FtpServer.handle` takes one FILE_TRANSFER_PROTOCOL payload and returns an
 :class:`FtpResult` (the reply payloads, STATUSTEXTs to send, and what to count as bad input);
 the GCS services encode and send them. No sockets, no clock (the caller passes its time).
 
-Files are objects of the :class:`VirtualFile` protocol. Reading gives the whole current content;
-a writable file is replaced only through ``commit(data)``, called once with the whole new
-content, so a file is never half-replaced:
+Uploads go through the session's write buffer, so a file is committed whole or not at all:
 
     CreateFile / OpenFileWO  open the session's write buffer (empty / a copy of the content)
     WriteFile, TruncateFile  change the buffer (at most ``max_write_bytes``: NAK FailErrno EFBIG)
@@ -36,40 +37,26 @@ Where this deliberately differs from PX4:
 * A burst is at most ``burst_chunks`` replies (the services send them in one tick), the last
   with ``burst_complete`` set; the client asks for the next burst from there.
 
-Paths: ``gains.bin``, ``/gains.bin`` and ``/fs/microsd/gains.bin`` (PX4's SD card root) are the
-same file; ``//``, ``.`` and ``..`` are normalised, a trailing ``/`` ignored, names are
-case-sensitive and end at the first NUL. ``/`` lists the canonical names only. Anything else,
-MAVProxy's ``@PARAM/param.pck`` included, is FileNotFound, so MAVProxy falls back to the
-parameter protocol at once.
+Paths (``ftp_files.canonical_path``) end at the first NUL of the request data. Anything not
+served, MAVProxy's ``@PARAM/param.pck`` included, is FileNotFound, so MAVProxy falls back to
+the parameter protocol at once.
 """
 from __future__ import annotations
 
 import errno
-import posixpath
 import struct
 from dataclasses import dataclass
-from typing import Iterable, Mapping, Protocol
+from typing import Iterable, Mapping
 
 from quadsitl_common.mavftp import HEADER, MAX_DATA, OP_NAMES, PAYLOAD_LEN, Err, Op, crc32
 
-ROOT_ALIASES = ("/fs/microsd",)         # PX4 (NuttX) keeps files on the SD card there
+from .ftp_files import FileTree, FsError, VirtualFile, canonical_path, commit
+
 MAX_WRITE_BYTES = 64 * 1024             # a write buffer grows no further
 BURST_CHUNKS = 16                       # replies per BurstReadFile request
 SESSION_IDLE_US = 10_000_000            # PX4 closes a session idle this long
 SEVERITY_WARNING = 4                    # MAV_SEVERITY_WARNING
 SEVERITY_INFO = 6                       # MAV_SEVERITY_INFO
-
-
-class VirtualFile(Protocol):
-    """A file the server serves. ``read()`` is the whole current content; when ``writable``,
-    ``commit(data)`` replaces it whole and returns None, or the reason it refused (and then
-    leaves the content as it was)."""
-    path: str
-    writable: bool
-
-    def read(self) -> bytes: ...
-
-    def commit(self, data: bytes) -> str | None: ...
 
 
 @dataclass(frozen=True)
@@ -124,15 +111,6 @@ def _fail(err: int) -> _Nak:
     return _Nak(Err.FAIL_ERRNO, err)
 
 
-def canonical_path(name: str) -> str:
-    """The served name of a requested path (see the module docstring)."""
-    p = posixpath.normpath("/" + name.lstrip("/"))
-    for root in ROOT_ALIASES:
-        if p == root or p.startswith(root + "/"):
-            p = p[len(root):] or "/"
-    return p
-
-
 def _c_string(data: bytes) -> str:
     """A path from request data: up to the first NUL, bytes kept one to one (never raises)."""
     return data.split(b"\0", 1)[0].decode("latin-1")
@@ -148,26 +126,12 @@ def _pack(req: _Request, opcode: int, data: bytes = b"", *, session: int | None 
 
 class FtpServer:
     """A PX4-style MAVFTP server with one session over ``files`` (a mapping from served path to
-    file, or the files themselves, served at their ``path``)."""
+    file, or the files themselves, served at their ``path``: ``ftp_files.FileTree``)."""
 
     def __init__(self, files: Mapping[str, VirtualFile] | Iterable[VirtualFile] = (), *,
                  max_write_bytes: int = MAX_WRITE_BYTES, burst_chunks: int = BURST_CHUNKS,
                  session_idle_us: int = SESSION_IDLE_US):
-        items = files.items() if isinstance(files, Mapping) else ((f.path, f) for f in files)
-        self.files: dict[str, VirtualFile] = {}
-        for path, f in items:
-            key = canonical_path(path)
-            if key == "/" or key in self.files or len(posixpath.basename(key)) > MAX_DATA - 20:
-                raise ValueError(f"cannot serve a file at {path!r}")
-            self.files[key] = f
-        self.dirs: set[str] = {"/"}
-        for key in self.files:
-            d = posixpath.dirname(key)
-            while d not in self.dirs:
-                self.dirs.add(d)
-                d = posixpath.dirname(d)
-        if self.dirs & set(self.files):
-            raise ValueError("a served path is both a file and a directory")
+        self.tree = FileTree(files)
         self.max_write_bytes = max_write_bytes
         self.burst_chunks = max(1, burst_chunks)
         self.session_idle_us = session_idle_us
@@ -200,7 +164,8 @@ class FtpServer:
             if size > MAX_DATA:
                 raise _Nak(Err.INVALID_DATA_SIZE)
             replies = self._dispatch(req, now_us)
-        except _Nak as nak:
+        except (_Nak, FsError) as exc:
+            nak = _fail(exc.errno) if isinstance(exc, FsError) else exc
             body = bytes([nak.code]) if nak.err is None else bytes([nak.code, nak.err & 0xFF])
             replies = [_pack(req, Op.NAK, body)]
         except Exception as exc:  # noqa: BLE001 - a file's bug must not stop the flight loop
@@ -214,57 +179,25 @@ class FtpServer:
         return result
 
     def _dispatch(self, req: _Request, now_us: int | None) -> list[bytes]:
-        op = req.opcode
-        if op == Op.NONE:
-            return [_pack(req, Op.ACK)]
-        if op == Op.TERMINATE_SESSION:
-            return self._terminate(req)
-        if op == Op.RESET_SESSIONS:
-            self._drop_session("sessions reset")
-            return [_pack(req, Op.ACK)]
-        if op == Op.LIST_DIRECTORY:
-            return self._list(req)
-        if op in (Op.OPEN_FILE_RO, Op.CREATE_FILE, Op.OPEN_FILE_WO):
-            return self._open(req, now_us)
-        if op == Op.READ_FILE:
-            return self._read(req)
-        if op == Op.BURST_READ_FILE:
-            return self._burst(req)
-        if op == Op.WRITE_FILE:
-            return self._write(req)
-        if op == Op.TRUNCATE_FILE:
-            return self._truncate(req)
-        if op == Op.CALC_FILE_CRC32:
-            f = self._file(_c_string(req.data))
-            return [_pack(req, Op.ACK, struct.pack("<I", crc32(bytes(f.read()))))]
-        if op in (Op.REMOVE_FILE, Op.CREATE_DIRECTORY, Op.REMOVE_DIRECTORY, Op.RENAME):
-            self._read_only_change(req)
-        raise _Nak(Err.UNKNOWN_COMMAND)
+        handler = _HANDLERS.get(req.opcode)
+        if handler is None:
+            raise _Nak(Err.UNKNOWN_COMMAND)
+        return handler(self, req, now_us)
 
-    # ------------------------------------------------------------------ paths
-    def _file(self, name: str) -> VirtualFile:
-        path = canonical_path(name)
-        f = self.files.get(path)
-        if f is not None:
-            return f
-        raise _fail(errno.EISDIR if path in self.dirs else errno.ENOENT)
+    def _reset(self, req: _Request) -> list[bytes]:
+        self._drop_session("sessions reset")
+        return [_pack(req, Op.ACK)]
 
-    def _read_only_change(self, req: _Request) -> None:
-        """Remove, mkdir, rmdir, rename: nothing but the files' content can change here."""
-        name = _c_string(req.data)
-        path = canonical_path(name)
-        exists = path in self.files or path in self.dirs
-        if req.opcode == Op.REMOVE_FILE:
-            raise _fail(errno.EISDIR if path in self.dirs else errno.EROFS if exists else errno.ENOENT)
-        if req.opcode == Op.CREATE_DIRECTORY:
-            parent = posixpath.dirname(path)
-            raise _fail(errno.EEXIST if exists else errno.EROFS if parent in self.dirs else errno.ENOENT)
-        if req.opcode == Op.REMOVE_DIRECTORY:
-            raise _fail(errno.ENOTDIR if path in self.files else errno.EROFS if exists else errno.ENOENT)
-        # Rename: "old\0new"; without the new name EINVAL, as PX4
-        if len(name.encode("latin-1")) >= len(req.data):
-            raise _fail(errno.EINVAL)
-        raise _fail(errno.EROFS if exists else errno.ENOENT)
+    def _crc32(self, req: _Request) -> list[bytes]:
+        f = self.tree.file(_c_string(req.data))
+        return [_pack(req, Op.ACK, struct.pack("<I", crc32(bytes(f.read()))))]
+
+    def _rename(self, req: _Request) -> list[bytes]:
+        """Rename: "old\0new" (refused: the tree is read-only)."""
+        old = _c_string(req.data)
+        n = len(old.encode("latin-1"))
+        self.tree.rename(old, _c_string(req.data[n + 1:]) if n < len(req.data) else None)
+        return []
 
     # ------------------------------------------------------------------ sessions
     def _open(self, req: _Request, now_us: int | None) -> list[bytes]:
@@ -277,18 +210,12 @@ class FtpServer:
             self._drop_session(f"no request for {self.session_idle_us / 1e6:g} s")
         name = _c_string(req.data)
         path = canonical_path(name)
-        f = self.files.get(path)
         if req.opcode == Op.OPEN_FILE_RO:
-            f = self._file(name)
+            f = self.tree.file(name)
             data: bytes | bytearray = bytes(f.read())
             writing, dirty = False, False
         else:
-            if f is None:       # a new name: the directory cannot take it
-                parent = posixpath.dirname(path)
-                raise _fail(errno.EISDIR if path in self.dirs else
-                            errno.EROFS if parent in self.dirs else errno.ENOENT)
-            if not f.writable:
-                raise _fail(errno.EROFS)
+            f = self.tree.writable_file(name)
             create = req.opcode == Op.CREATE_FILE      # PX4: O_CREAT | O_TRUNC
             data = bytearray() if create else bytearray(f.read())
             writing, dirty = True, create
@@ -312,20 +239,12 @@ class FtpServer:
         self.session = None
         if not (s.writing and s.dirty):
             return [_pack(req, Op.ACK)]
-        why = self._commit(s.file, bytes(s.data))
+        why = commit(s.file, bytes(s.data))
         if why:
             self._notices.append(Notice(SEVERITY_WARNING, why))
             return [_pack(req, Op.NAK, bytes([Err.FAIL]))]
         self._notices.append(Notice(SEVERITY_INFO, f"FTP: {s.path} written ({len(s.data)} bytes)"))
         return [_pack(req, Op.ACK)]
-
-    @staticmethod
-    def _commit(f: VirtualFile, data: bytes) -> str | None:
-        try:
-            why = f.commit(data)
-        except Exception as exc:  # noqa: BLE001 - the file is unchanged; say why
-            return f"{f.path} not written: {type(exc).__name__}: {exc}"[:200]
-        return None if why is None else (str(why) or "refused")
 
     # ------------------------------------------------------------------ reading
     def _chunk(self, req: _Request) -> int:
@@ -356,16 +275,13 @@ class FtpServer:
 
     def _list(self, req: _Request) -> list[bytes]:
         path = canonical_path(_c_string(req.data))
-        if path not in self.dirs:
+        names = self.tree.names(path)
+        if names is None:
             raise _Nak(Err.FILE_NOT_FOUND)     # PX4: any opendir failure
         prefix = path.rstrip("/") + "/"
-        names = sorted({p[len(prefix):].split("/", 1)[0] for p in (*self.files, *self.dirs)
-                        if p.startswith(prefix) and p != prefix})
         out = bytearray()
         for name in names[req.offset:]:
-            full = prefix + name
-            entry = f"D{name}" if full in self.dirs else f"F{name}\t{len(self.files[full].read())}"
-            raw = entry.encode("latin-1") + b"\0"
+            raw = self.tree.entry(prefix + name).encode("latin-1") + b"\0"
             if len(out) + len(raw) > MAX_DATA:
                 break
             out += raw
@@ -403,7 +319,7 @@ class FtpServer:
         """The open upload of that file is cut (or zero-extended) to ``offset`` bytes; without
         one the file is replaced now by its truncated content (one commit, as truncate(2))."""
         name = _c_string(req.data)
-        f = self._file(name)
+        f = self.tree.file(name)
         if not f.writable:
             raise _fail(errno.EROFS)
         s, length = self.session, req.offset
@@ -419,8 +335,37 @@ class FtpServer:
         new = content[:length].ljust(length, b"\0")
         if new == content:
             return [_pack(req, Op.ACK)]
-        why = self._commit(f, new)
+        why = commit(f, new)
         if why:
             self._notices.append(Notice(SEVERITY_WARNING, why))
             raise _Nak(Err.FAIL)
         return [_pack(req, Op.ACK)]
+
+
+def _refused(change):
+    """A handler for a change the read-only tree refuses (remove, mkdir, rmdir)."""
+    def handle(server: FtpServer, req: _Request, now_us: int | None) -> list[bytes]:
+        change(server.tree, _c_string(req.data))       # raises FsError
+        return []
+    return handle
+
+
+# one handler per opcode, each (server, request, now_us) -> reply payloads
+_HANDLERS = {
+    Op.NONE: lambda server, req, now_us: [_pack(req, Op.ACK)],
+    Op.TERMINATE_SESSION: lambda server, req, now_us: server._terminate(req),
+    Op.RESET_SESSIONS: lambda server, req, now_us: server._reset(req),
+    Op.LIST_DIRECTORY: lambda server, req, now_us: server._list(req),
+    Op.OPEN_FILE_RO: FtpServer._open,
+    Op.CREATE_FILE: FtpServer._open,
+    Op.OPEN_FILE_WO: FtpServer._open,
+    Op.READ_FILE: lambda server, req, now_us: server._read(req),
+    Op.BURST_READ_FILE: lambda server, req, now_us: server._burst(req),
+    Op.WRITE_FILE: lambda server, req, now_us: server._write(req),
+    Op.TRUNCATE_FILE: lambda server, req, now_us: server._truncate(req),
+    Op.CALC_FILE_CRC32: lambda server, req, now_us: server._crc32(req),
+    Op.REMOVE_FILE: _refused(FileTree.remove_file),
+    Op.CREATE_DIRECTORY: _refused(FileTree.make_dir),
+    Op.REMOVE_DIRECTORY: _refused(FileTree.remove_dir),
+    Op.RENAME: lambda server, req, now_us: server._rename(req),
+}

@@ -8,11 +8,11 @@ import zlib
 
 import pytest
 
-from firmware_py.gcs.ftp import SEVERITY_INFO, SEVERITY_WARNING, FtpServer, canonical_path
+from firmware_py.gcs.ftp import SEVERITY_INFO, SEVERITY_WARNING, FtpServer
 from quadsitl_common.mavftp import HEADER, MAX_DATA, PAYLOAD_LEN, Err, Op, crc32
 from firmware_py.gcs.services import GcsServices
 from quadsitl_common.mavlink_udp import mavlink as M
-from tests.firmware_py.gcs.test_services_fakes import Bench, of_type, param_store
+from tests.firmware_py.gcs.fakes import Bench, of_type, param_store, quiet_home
 
 GCS = (255, 190)
 TABLE = bytes(range(256)) * 4          # 1024 bytes
@@ -255,16 +255,6 @@ def test_roots_list_the_same():
     assert acked(f.one(Op.LIST_DIRECTORY, b""), Op.LIST_DIRECTORY) == root
     assert acked(f.one(Op.LIST_DIRECTORY, b"/fs/microsd"), Op.LIST_DIRECTORY) == root
     assert acked(f.one(Op.LIST_DIRECTORY, b"/fs/microsd/"), Op.LIST_DIRECTORY) == root
-    assert canonical_path("/fs/microsd/etc//extras/") == "/etc/extras"
-
-
-def test_bad_served_paths_are_refused_at_construction():
-    with pytest.raises(ValueError):
-        FtpServer({"/": FakeFile("/")})
-    with pytest.raises(ValueError):
-        FtpServer([FakeFile("/a.bin"), FakeFile("/fs/microsd/a.bin")])
-    with pytest.raises(ValueError):
-        FtpServer([FakeFile("/a"), FakeFile("/a/b")])
 
 
 # ---------------------------------------------------------------------------------------- sessions
@@ -611,8 +601,7 @@ def services_bench(*files):
                         clock=b.clock, files=files)
     for ls in b.gcs.links:
         ls.intervals_us = {}
-    b.gcs._next_home_us = 1 << 62
-    b.gcs._home_sent = b.gcs.home()
+    quiet_home(b.gcs)
     return b
 
 
@@ -673,6 +662,6 @@ def test_services_count_a_short_payload_as_bad_input():
 
         def get_srcComponent(self):
             return 190
-    b.gcs.handle_file_transfer_protocol(b.gcs.links[0], Short(), 0)
+    b.gcs.probes.handle_file_transfer_protocol(b.gcs.links[0], Short(), 0)
     assert b.gcs.bad == {"short FILE_TRANSFER_PROTOCOL": 1}
     assert b.links[0].sent == []
