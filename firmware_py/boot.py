@@ -214,15 +214,16 @@ def build_pwm(params: ParamStore) -> PwmMapper:
 
 
 # --- mission store (storage/mission_store.py, gcs/missions.py) ---
-def build_missions(eeprom: Eeprom, dataman_storage, *, system_id: int, notify, say):
-    """The mission service over the board's store (`dataman_storage` unused when the EEPROM has it).
+def build_missions(eeprom: Eeprom, dataman_storage, *, navigator, system_id: int, notify, say):
+    """The mission service over the board's store (`dataman_storage` unused when the EEPROM has it),
+    handing the stored mission and every upload to `navigator` (the Commander).
 
     A corrupt store leaves `load_problem` set (the caller announces it) and no mission.
     """
     from .gcs.missions import MissionService
     store = EepromMissionStore(eeprom) if eeprom.profile.missions_in_eeprom else \
         DatamanStore(dataman_storage, eeprom.board)
-    missions = MissionService(store, system_id=system_id, notify=notify)
+    missions = MissionService(store, navigator, system_id=system_id, notify=notify)
     if missions.mission:
         say(f"mission: {len(missions.mission)} items loaded ({store.capacity} fit the {eeprom.board})")
     return missions

@@ -18,24 +18,29 @@ request for any seq (PX4 aborts on one that is neither the next nor the last), a
 MISSION_COUNT from the uploading client re-sends the current request whatever item the
 upload is at, and stale items arriving after an upload are ignored.
 
-The navigator sees `mission`, `current`, `set_current`, `item_reached`, `mission_state`,
-`mission_mode` and the hooks `on_mission_changed(mission)` and `on_current_set(seq)`.
+This room speaks only the protocol and keeps the store. A mission that passes the checks is
+stored and handed to navigation (``navigator.load_mission``; boot's stored mission too), a
+MISSION_SET_CURRENT becomes ``navigator.set_mission_current``; the mission being flown, its
+current item, the items reached and the state and mode MISSION_CURRENT carries are navigation's
+(``navigator.mission``, navigation/mission.py), read here and never written. Which commands an
+upload may hold is the navigator's table (``navigation.mission.COMMANDS``).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Protocol
 
+from quadsitl_common import mission_items as mi
 from quadsitl_common.mavlink_udp import mavlink
 
+from ..navigation.mission import COMMANDS, POSITION_COMMANDS, Mission
 from ..storage.mission_store import LoadReport, MissionItem, MissionStoreError, wire_scale
 
-__all__ = ["MissionItem", "MissionService", "check_item"]
+__all__ = ["MissionItem", "MissionNavigator", "MissionService", "check_item"]
 
 M = mavlink
-# the float frames a legacy MISSION_ITEM carries for our _INT frames
-FLOAT_FRAME = {M.MAV_FRAME_GLOBAL_INT: M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT}
+FLOAT_FRAME = mi.TO_FLOAT_FRAME     # the float frames a legacy MISSION_ITEM carries for our _INT frames
 RETRY_TIMEOUT_US = 250_000            # per request, firmware clock
 MAX_TRIES = 5                         # requests of one item before the upload is given up
 DOWNLOAD_TIMEOUT_US = 5_000_000       # PX4's MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT: client gone
@@ -43,29 +48,16 @@ CURRENT_PERIOD_US = 1_000_000         # MISSION_CURRENT broadcast, 1 Hz
 REACHED_REPEATS = 10                  # PX4 repeats the last MISSION_ITEM_REACHED 10 times at 1 Hz
 UINT16_MAX = 65535
 
-# what the navigator flies (navigation.commander); LOITER_TURNS and LOITER_TO_ALT are reached
-# at their position and altitude (a multicopter does not orbit here), DO_SET_SERVO has no output
-# to move (the outputs are the motors) and is skipped with a STATUSTEXT
-SUPPORTED_COMMANDS = {M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_LOITER_TIME,
-                      M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_TAKEOFF,
-                      M.MAV_CMD_NAV_LOITER_TURNS, M.MAV_CMD_NAV_LOITER_TO_ALT, M.MAV_CMD_NAV_DELAY,
-                      M.MAV_CMD_DO_JUMP, M.MAV_CMD_DO_CHANGE_SPEED, M.MAV_CMD_DO_LAND_START,
-                      M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, M.MAV_CMD_DO_SET_SERVO, M.MAV_CMD_DO_SET_ROI_LOCATION,
-                      M.MAV_CMD_DO_SET_ROI_NONE, M.MAV_CMD_DO_SET_ROI, M.MAV_CMD_IMAGE_START_CAPTURE,
-                      M.MAV_CMD_IMAGE_STOP_CAPTURE}
-LOCATED_COMMANDS = {M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_LOITER_TIME,
-                    M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_NAV_LOITER_TURNS,
-                    M.MAV_CMD_NAV_LOITER_TO_ALT, M.MAV_CMD_DO_SET_ROI_LOCATION}
-ROI_MODES = {M.MAV_ROI_NONE, M.MAV_ROI_LOCATION}      # DO_SET_ROI param1 (WPNEXT, WPINDEX, TARGET: not here)
-RELATIVE_ALT_FRAMES = {M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT}
-AMSL_FRAMES = {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT}
-SUPPORTED_FRAMES = RELATIVE_ALT_FRAMES | AMSL_FRAMES | {M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_MISSION}
+# what the navigator flies: its table (navigation/mission.py), one list for both
+SUPPORTED_COMMANDS = frozenset(COMMANDS)
+LOCATED_COMMANDS = POSITION_COMMANDS | {mi.CMD_DO_SET_ROI_LOCATION}
+ROI_MODES = {mi.ROI_NONE, mi.ROI_LOCATION}      # DO_SET_ROI param1 (WPNEXT, WPINDEX, TARGET: not here)
+SUPPORTED_FRAMES = mi.MISSION_FRAMES
 # plausibility limits [m]; beyond them an altitude or offset is a unit or sign error, not a plan
 ALT_RELATIVE_M = (-1000.0, 10_000.0)
 ALT_AMSL_M = (-500.0, 10_000.0)       # the Dead Sea shore is at -430 m
 LOCAL_XY_MAX_M = 100_000.0
 LOCAL_DOWN_M = (-10_000.0, 1000.0)    # z is down: 10 km up to 1 km below home
-MISSION_MODE_SUSPENDED = 2            # MISSION_CURRENT.mission_mode: not in a mission mode
 _CURRENT_FIELDS = set(M.MAVLink_mission_current_message.fieldnames)
 
 
@@ -97,7 +89,7 @@ def check_item(frame: int, command: int, params, x: float, y: float, z: float,
         names = ("north", "east", "down")
     else:
         x_ok, y_ok = 90.0, 180.0
-        z_lim = ALT_RELATIVE_M if frame in RELATIVE_ALT_FRAMES else ALT_AMSL_M
+        z_lim = ALT_RELATIVE_M if frame in mi.RELATIVE_ALT_FRAMES else ALT_AMSL_M
         names = ("latitude", "longitude", "altitude")
     if not (math.isfinite(x) and abs(x) <= x_ok):
         return M.MAV_MISSION_INVALID_PARAM5_X, f"{names[0]} {x:g} outside +-{x_ok:g}"
@@ -139,6 +131,14 @@ class _Transfer:
     last_us: int = 0                  # upload: last request sent; download: last request received
 
 
+class MissionNavigator(Protocol):
+    """What the mission service hands to and reads of navigation (navigation.commander.Commander)."""
+    mission: Mission                  # read only: items, current, state, mode, last_reached, reached_serial
+
+    def load_mission(self, items, current_seq: int = 0) -> None: ...
+    def set_mission_current(self, seq: int, reset: bool = False) -> object: ...
+
+
 class MissionService:
     """Mission upload/download/clear/set-current on the GCS links, backed by a mission store.
 
@@ -148,53 +148,40 @@ class MissionService:
     ----------
     store : EepromMissionStore or DatamanStore
         Has `board`, `capacity` (items), `load()` and `save(items)`.
+    navigator : MissionNavigator
+        Flies the mission: given the stored one at once, every accepted upload after.
     system_id, component_id : int
         Ours; messages for other targets are ignored.
     notify : callable(severity, text)
         STATUSTEXT to the ground (e.g. `Vehicle.notify`).
     """
 
-    def __init__(self, store, *, system_id: int, component_id: int = M.MAV_COMP_ID_AUTOPILOT1,
+    def __init__(self, store, navigator: MissionNavigator, *, system_id: int,
+                 component_id: int = M.MAV_COMP_ID_AUTOPILOT1,
                  notify: Callable[[int, str], None] = lambda severity, text: None) -> None:
         self.store = store
+        self.navigator = navigator
         self.sysid, self.compid = system_id, component_id
         self.notify = notify
-        self.on_mission_changed: Callable[[tuple[MissionItem, ...]], None] | None = None
-        self.on_current_set: Callable[[int], None] | None = None    # the GCS chose a new current item
-        self.mission_state = M.MISSION_STATE_NOT_STARTED             # the navigator keeps these two
-        self.mission_mode = MISSION_MODE_SUSPENDED
         self._upload: _Transfer | None = None
         self._download: _Transfer | None = None
         self._last_upload: _Transfer | None = None
-        self._current = 0
+        self._current_sent: int | None = None     # the seq of the last MISSION_CURRENT
+        self._reached_serial = navigator.mission.reached_serial   # reaches already announced
         self._reached: int | None = None
         self._reached_left = 0
         self._announce = True             # send MISSION_CURRENT (and ITEM_REACHED) at the next update
         self._next_current_us = 0
         self.load_report, self.load_problem = self._load()
 
-    # ------------------------------------------------------------------ navigator API
+    # ------------------------------------------------------------------ navigation's mission, read
     @property
     def mission(self) -> tuple[MissionItem, ...]:
-        return self._mission
+        return self.navigator.mission.items
 
     @property
     def current(self) -> int:
-        return self._current
-
-    def set_current(self, seq: int) -> bool:
-        """Make item `seq` current; False (nothing changed) if there is no such item."""
-        if not 0 <= seq < len(self._mission):
-            return False
-        if seq != self._current:
-            self._current = seq
-            self._announce = True
-        return True
-
-    def item_reached(self, seq: int) -> None:
-        """Announce MISSION_ITEM_REACHED(seq) now and with the next ten MISSION_CURRENTs."""
-        self._reached, self._reached_left = seq, REACHED_REPEATS + 1
-        self._announce = True
+        return self.navigator.mission.current
 
     def handlers(self) -> dict[str, Callable]:
         """MAVLink message name -> handler(link_state, msg, now_us), for GcsServices."""
@@ -223,8 +210,15 @@ class MissionService:
         dl = self._download
         if dl is not None and now - dl.last_us >= DOWNLOAD_TIMEOUT_US:
             self._download = None             # the client went away (it drives a download)
-        if self._announce or now >= self._next_current_us:
+        progress = self.navigator.mission
+        if progress.reached_serial != self._reached_serial:
+            # an item reached: MISSION_ITEM_REACHED now and with the next ten MISSION_CURRENTs
+            self._reached_serial = progress.reached_serial
+            self._reached, self._reached_left = progress.last_reached, REACHED_REPEATS + 1
+            self._announce = True
+        if self._announce or now >= self._next_current_us or progress.current != self._current_sent:
             self._announce = False
+            self._current_sent = progress.current
             self._next_current_us = now + CURRENT_PERIOD_US
             for ls in links:
                 ls.link.send(self._mission_current(ls.mav).pack(ls.mav))
@@ -322,9 +316,9 @@ class MissionService:
         if self._upload is not None or other_download:
             self.notify(M.MAV_SEVERITY_INFO, "Mission download request ignored, transfer active")
             return
-        self._download = _Transfer(ls, ids, len(self._mission), snapshot=self._mission, last_us=now) \
-            if self._mission else None
-        ls.link.send(ls.mav.mission_count_encode(*ids, len(self._mission)).pack(ls.mav))
+        self._download = _Transfer(ls, ids, len(self.mission), snapshot=self.mission, last_us=now) \
+            if self.mission else None
+        ls.link.send(ls.mav.mission_count_encode(*ids, len(self.mission)).pack(ls.mav))
 
     def handle_mission_request(self, ls, msg, now: int) -> None:
         """MISSION_REQUEST_INT is answered with MISSION_ITEM_INT; the legacy MISSION_REQUEST with
@@ -340,7 +334,7 @@ class MissionService:
             return
         dl.last_us = now
         it = dl.snapshot[msg.seq]
-        current = int(it.seq == self._current)
+        current = int(it.seq == self.current)
         if msg.get_type() == "MISSION_REQUEST":
             frame = FLOAT_FRAME.get(it.frame, it.frame)
             ls.link.send(ls.mav.mission_item_encode(
@@ -379,12 +373,11 @@ class MissionService:
     def handle_mission_set_current(self, ls, msg, now: int) -> None:
         if not self._for_us(msg):
             return
-        if self.set_current(msg.seq):
-            if self.on_current_set is not None:
-                self.on_current_set(msg.seq)
+        if 0 <= msg.seq < len(self.mission):
+            self.navigator.set_mission_current(msg.seq)
         else:
             self.notify(M.MAV_SEVERITY_WARNING, f"Mission item {msg.seq} not in list "
-                                                f"({len(self._mission)} items)")
+                                                f"({len(self.mission)} items)")
         self._announce = True           # MISSION_CURRENT answers, changed or not
 
     # ------------------------------------------------------------------ internals
@@ -400,7 +393,7 @@ class MissionService:
             problem = f"Stored mission corrupt ({report.detail}); no mission"
         elif report.status == "recovered" and not problem:
             problem = f"Stored mission: newest copy damaged, previous mission of {len(items)} items used"
-        self._mission = tuple(items)
+        self.navigator.load_mission(tuple(items))
         return report, problem
 
     def _replace(self, items, current_seq: int) -> bool:
@@ -410,13 +403,10 @@ class MissionService:
         except MissionStoreError as exc:
             self.notify(M.MAV_SEVERITY_ERROR, f"Mission not stored: {exc}; old mission kept")
             return False
-        self._mission = tuple(items)
-        self._current = current_seq if current_seq < len(items) else 0
         self._reached, self._reached_left = None, 0
-        self.mission_state = M.MISSION_STATE_NOT_STARTED
+        self._reached_serial = self.navigator.mission.reached_serial
         self._announce = True
-        if self.on_mission_changed is not None:
-            self.on_mission_changed(self._mission)
+        self.navigator.load_mission(tuple(items), current_seq)
         return True
 
     def _request(self, up: _Transfer, now: int) -> None:
@@ -438,11 +428,12 @@ class MissionService:
         self._ack(ls, ids, M.MAV_MISSION_ERROR, mission_type)
 
     def _mission_current(self, mav):
-        n = len(self._mission)
+        progress = self.navigator.mission
+        n = len(progress.items)
         fields = {"total": n if n else UINT16_MAX,            # PX4: UINT16_MAX when there is none
-                  "mission_state": self.mission_state if n else M.MISSION_STATE_NO_MISSION,
-                  "mission_mode": self.mission_mode}
-        return mav.mission_current_encode(self._current, **{k: v for k, v in fields.items()
+                  "mission_state": progress.state if n else M.MISSION_STATE_NO_MISSION,
+                  "mission_mode": progress.mode}
+        return mav.mission_current_encode(progress.current, **{k: v for k, v in fields.items()
                                                              if k in _CURRENT_FIELDS})
 
     def _for_us(self, msg) -> bool:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from quadsitl_common.rotations import wrap_pi
+
 
 # ---------------------------------------------------------------------------------------------
 # 3-D straight-line references (missions, RTL, hold) and the yaw reference.
@@ -146,10 +148,6 @@ class PathTracker:
     @property
     def acc(self):
         return tuple(self._acc)
-
-
-def wrap_pi(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class YawTracker:

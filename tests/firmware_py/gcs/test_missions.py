@@ -5,11 +5,13 @@ import pytest
 
 from firmware_py.gcs.missions import MAX_TRIES, RETRY_TIMEOUT_US, MissionService
 from firmware_py.gcs.services import GcsServices
+from firmware_py.navigation.commander import Commander
 from firmware_py.hal.storage import MemoryStorage
 from firmware_py.storage.boards import BOARDS
 from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.mission_store import DatamanStore, EepromMissionStore, dataman_bytes
 from quadsitl_common.mavlink_udp import mavlink as M, new_codec, parse_datagram
+from tests.firmware_py.navigation.helpers import FakeParams
 
 TICK_US = 2500                                   # one 400 Hz firmware tick
 LAT, LON = -15.7939, -47.8828
@@ -38,13 +40,16 @@ class FakeClock:
 
 
 class Vehicle:
-    """A MissionService inside GcsServices (as the firmware builds it) and a client codec."""
+    """A MissionService inside GcsServices (as the firmware builds it), handing its missions to a
+    Commander on the ground (``nav``), and a client codec."""
 
     def __init__(self, store=None):
         self.storage = MemoryStorage(dataman_bytes(50))
         self.store = store or DatamanStore(self.storage, capacity=50)
         self.clock, self.link, self.texts = FakeClock(), FakeLink(), []
-        self.missions = MissionService(self.store, system_id=1, notify=lambda sev, text: self.texts.append(text))
+        self.nav = Commander(FakeParams(), lambda sev, text: self.texts.append(text))
+        self.missions = MissionService(self.store, self.nav, system_id=1,
+                                       notify=lambda sev, text: self.texts.append(text))
         self.gcs = GcsServices([self.link], system_id=1, params=None, commander=None, view=None,
                                clock=self.clock, missions=self.missions)
         self.gcs.links[0].intervals_us = {}      # no telemetry streams in these tests
@@ -124,14 +129,12 @@ def fields(m):
 # ---------------------------------------------------------------------------- upload / download
 def test_an_uploaded_mission_downloads_identical_and_reaches_the_navigator():
     v = Vehicle()
-    changed = []
-    v.missions.on_mission_changed = changed.append
     items = plan(v, 6)
     ack = v.upload(items)
     assert ack.type == M.MAV_MISSION_ACCEPTED and ack.target_system == 255
     assert [fields(m) for m in v.download()] == [fields(m) for m in items]
     mission = v.missions.mission
-    assert changed == [mission] and len(mission) == 6
+    assert v.nav.mission.items is mission and len(mission) == 6      # navigation flies what was stored
     assert mission[2].x == pytest.approx(LAT + 2e-4) and mission[2].y == pytest.approx(LON)
     assert mission[2].z == 7.0 and mission[2].params[1] == 2.0 and math.isnan(mission[2].params[3])
     assert mission[4].command == M.MAV_CMD_DO_CHANGE_SPEED and mission[4].params[1] == 3.0
@@ -433,11 +436,9 @@ def current_msgs(v):
 def test_set_current_is_answered_with_mission_current_and_tells_the_navigator():
     v = Vehicle()
     v.upload(plan(v))
-    asked = []
-    v.missions.on_current_set = asked.append
     v.exchange(v.client.mission_set_current_encode(1, 1, 3))
     assert [m.seq for m in current_msgs(v)] == [3]
-    assert v.missions.current == 3 and asked == [3]
+    assert v.missions.current == 3 and v.nav.mission.current == 3
     v.exchange(v.client.mission_set_current_encode(1, 1, 42))
     assert [m.seq for m in current_msgs(v)] == [3]
     assert "Mission item 42 not in list (5 items)" in v.texts
@@ -462,8 +463,8 @@ def test_mission_current_is_broadcast_at_1_hz_with_total_and_state():
 def test_the_navigator_moves_current_and_announces_items_reached():
     v = Vehicle()
     v.upload(plan(v))
-    assert v.missions.set_current(2) and not v.missions.set_current(5)
-    v.missions.item_reached(1)
+    assert v.nav.mission.set_current(2) and not v.nav.mission.set_current(5)
+    v.nav.mission.reach(1, v.clock.t_us)
     v.tick()
     assert [m.seq for m in current_msgs(v)] == [2]
     assert [m.seq for m in v.all if m.get_type() == "MISSION_ITEM_REACHED"] == [1]

@@ -25,39 +25,44 @@ class FakeParams:
         return self.values[name]
 
 
-class FakeMissions:
-    """The navigator API of gcs.missions.MissionService, recording what the navigator did."""
+class MissionLog:
+    """What the GCS mission service reads of the Commander's mission, as a test sees it: every
+    item reached in order (the service announces the newest), the state, the mode, the current item."""
 
-    def __init__(self, items=()):
-        self._mission = tuple(items)
-        self._current = 0
-        self.reached: list[int] = []
-        self.mission_state = 2
-        self.mission_mode = 2
-        self.on_mission_changed = None
-        self.on_current_set = None
+    def __init__(self, commander: Commander):
+        self.cmd = commander
+        self._reached: list[int] = []
+        self._serial = commander.mission.reached_serial
+
+    def poll(self) -> None:
+        m = self.cmd.mission
+        if m.reached_serial != self._serial:
+            assert m.reached_serial == self._serial + 1, "two items reached between polls"
+            self._serial = m.reached_serial
+            self._reached.append(m.last_reached)
 
     @property
-    def mission(self):
-        return self._mission
+    def reached(self) -> list[int]:
+        self.poll()
+        return self._reached
 
     @property
-    def current(self):
-        return self._current
+    def mission_state(self) -> int:
+        return self.cmd.mission.state
 
-    def set_current(self, seq):
-        if not 0 <= seq < len(self._mission):
-            return False
-        self._current = seq
-        return True
+    @property
+    def mission_mode(self) -> int:
+        return self.cmd.mission.mode
 
-    def item_reached(self, seq):
-        self.reached.append(seq)
+    @property
+    def current(self) -> int:
+        return self.cmd.mission.current
 
     def replace(self, items):
-        self._mission, self._current, self.mission_state = tuple(items), 0, 2
-        if self.on_mission_changed:
-            self.on_mission_changed(self._mission)
+        """A new mission from the GCS (the mission service's upload)."""
+        self.poll()
+        self.cmd.load_mission(tuple(items))
+        self.poll()
 
 
 def item(seq, command, x=0.0, y=0.0, z=0.0, frame=6, p1=0.0, p2=0.0, p3=0.0, p4=math.nan):
@@ -86,6 +91,7 @@ class SimVehicle:
         self.refs = []            # (t_s, Reference)
         self.ticks = 0
         self.texts: list[str] = []
+        self.log = MissionLog(commander)
 
     def estimate(self):
         return StateEstimate(self.t_us, tuple(self.pos), tuple(self.vel), (0.0, 0.0, self.yaw),
@@ -93,9 +99,11 @@ class SimVehicle:
 
     def step(self):
         est = self.estimate()
+        self.log.poll()
         ref = self.cmd.update(est)
         if self.ticks % NAV_EVERY == 0:
             self.cmd.navigate(est)
+            self.log.poll()
         self.ticks += 1
         self.t_us += DT_US
         dt = DT_US * 1e-6
@@ -122,9 +130,12 @@ class SimVehicle:
         return False
 
 
-def make(missions=None, tau_s=0.0, **params):
+def make(items=None, tau_s=0.0, **params):
+    """A Commander with ``items`` loaded (None: no mission) on a SimVehicle; its MissionLog is ``sim.log``."""
     texts = []
-    cmd = Commander(FakeParams(**params), lambda sev, text: texts.append(text), missions=missions)
+    cmd = Commander(FakeParams(**params), lambda sev, text: texts.append(text))
+    if items is not None:
+        cmd.load_mission(tuple(items))
     sim = SimVehicle(cmd, tau_s)
     sim.texts = texts
     sim.step()          # one estimate so arming has something to check

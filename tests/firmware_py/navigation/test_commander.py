@@ -4,8 +4,8 @@ import math
 import pytest
 
 from firmware_py.navigation.commander import NavState, Outcome
-from firmware_py.navigation.trajectory import wrap_pi as wrap
-from tests.firmware_py.navigation.helpers import ORIGIN, FakeMissions, item, ll, make
+from quadsitl_common.rotations import wrap_pi as wrap
+from tests.firmware_py.navigation.helpers import ORIGIN, item, ll, make
 
 WP, LOITER_UNLIM, LOITER_TIME, RTL, LAND, TAKEOFF, JUMP, SPEED = 16, 17, 19, 20, 21, 22, 177, 178
 
@@ -21,8 +21,8 @@ def speed(v):
 
 
 def fly_mission(items, seconds=300.0, tau_s=0.3, **params):
-    m = FakeMissions(items)
-    cmd, sim = make(m, tau_s=tau_s, **params)
+    cmd, sim = make(items, tau_s=tau_s, **params)
+    m = sim.log
     assert cmd.arm().outcome is Outcome.ACCEPTED
     assert cmd.mission_start().outcome is Outcome.ACCEPTED
     return m, cmd, sim
@@ -174,7 +174,7 @@ def test_link_loss_starts_rtl_after_com_dl_loss_t_only_once_a_gcs_was_seen():
 
 
 def test_link_loss_on_the_ground_does_nothing():
-    cmd, sim = make(FakeMissions(), COM_DL_LOSS_T=5)
+    cmd, sim = make((), COM_DL_LOSS_T=5)
     cmd.gcs_heartbeat(0)
     cmd.arm()
     sim.run(10)
@@ -214,8 +214,8 @@ def test_a_geofence_breach_returns_to_launch(param, value):
 
 
 def test_modes_reposition_and_speed_commands():
-    m = FakeMissions(inspection(2, alt=4.0))
-    cmd, sim = make(m, tau_s=0.2)
+    cmd, sim = make(inspection(2, alt=4.0), tau_s=0.2)
+    m = sim.log
     assert cmd.set_mode(NavState.LOITER).outcome is Outcome.ACCEPTED      # on the ground: taken, no change
     assert cmd.rtl().outcome is Outcome.DENIED
     cmd.arm()
@@ -254,7 +254,7 @@ def test_a_new_mission_while_flying_one_restarts_at_its_current_item():
 
 
 def test_commander_works_without_a_mission_service():
-    cmd, sim = make(None)
+    cmd, sim = make()
     cmd.arm()
     assert cmd.mission_start().outcome is Outcome.DENIED
     cmd.takeoff(2.0)
@@ -264,7 +264,7 @@ def test_commander_works_without_a_mission_service():
 
 
 def test_takeoff_during_a_landing_climbs_again():
-    cmd, sim = make(None)
+    cmd, sim = make()
     cmd.arm()
     cmd.takeoff(4.0)
     assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
@@ -276,7 +276,7 @@ def test_takeoff_during_a_landing_climbs_again():
     assert abs(sim.pos[2] + 4.0) < 0.05 and cmd.armed
 
 
-def test_flies_the_real_mission_service_and_keeps_its_mission_state():
+def test_flies_the_mission_the_real_mission_service_hands_over_and_keeps_its_state():
     from firmware_py.gcs.missions import MissionService
     from firmware_py.storage.mission_store import LoadReport
 
@@ -292,14 +292,15 @@ def test_flies_the_real_mission_service_and_keeps_its_mission_state():
         def save(self, items):
             self.items = tuple(items)
 
-    service = MissionService(MemoryStore(inspection(2, alt=3.0)), system_id=1)
-    cmd, sim = make(service, tau_s=0.3)
+    cmd, sim = make(tau_s=0.3)
+    service = MissionService(MemoryStore(inspection(2, alt=3.0)), cmd, system_id=1)
+    assert len(cmd.mission.items) == 3                  # the stored mission, handed over at boot
     cmd.arm()
     assert cmd.mission_start().outcome is Outcome.ACCEPTED
-    assert service.mission_state == 3 and service.mission_mode == 1
-    assert sim.run(100, until=lambda: service.mission_state == 5)
-    assert service.current == 2 and service.mission_mode == 2
-    assert service.on_current_set is not None and service.on_mission_changed is not None
+    assert cmd.mission.state == 3 and cmd.mission.mode == 1
+    assert sim.run(100, until=lambda: cmd.mission.state == 5)
+    assert service.current == 2 and cmd.mission.mode == 2
+    assert not hasattr(service, "on_current_set") and not hasattr(service, "mission_state")   # one way
 
 
 def test_a_mode_chosen_on_the_ground_is_kept_and_shown_until_take_off():
@@ -315,11 +316,11 @@ def test_a_mode_chosen_on_the_ground_is_kept_and_shown_until_take_off():
 
 
 def test_mission_mode_on_the_ground_needs_a_mission_and_starts_it_at_arming():
-    cmd, sim = make(FakeMissions())
+    cmd, sim = make(())
     assert cmd.set_mode(NavState.MISSION).outcome is Outcome.DENIED
     assert "Mission mode denied: no mission" in sim.texts
-    m = FakeMissions(inspection(2))
-    cmd, sim = make(m)
+    cmd, sim = make(inspection(2))
+    m = sim.log
     assert cmd.set_mode(NavState.MISSION).outcome is Outcome.ACCEPTED
     assert cmd.mode is NavState.MISSION and not cmd.armed
     assert cmd.arm().outcome is Outcome.ACCEPTED
@@ -338,7 +339,7 @@ def test_camera_trigger_distance_takes_a_photo_every_so_many_metres_of_the_path(
     assert sim.run(200, until=lambda: m.mission_state == 5)
     photos = len(cmd.camera_triggers)
     assert 10 <= photos <= 12            # first one at the start, then every 10 m of 100 m; none on the last leg
-    assert cmd.trigger_dist_m == 0.0
+    assert cmd.camera.trigger_dist_m == 0.0
 
 
 def test_do_land_start_jumps_to_the_marker_and_lands_there():
@@ -396,8 +397,7 @@ def test_a_first_waypoint_beyond_mis_dist_1wp_is_refused_on_the_ground_with_the_
     """Lat and lon swapped (a common GeoJSON slip) put the path thousands of km away: PX4's
     MIS_DIST_1WP check refuses to start it, and says how far it is."""
     far = [item(0, TAKEOFF, z=5.0), item(1, WP, *ll(1200.0, 0.0), z=5.0), item(2, WP, *ll(1210.0, 0.0), z=5.0)]
-    m = FakeMissions(far)
-    cmd, sim = make(m)
+    cmd, sim = make(far)
     assert cmd.arm().outcome is Outcome.ACCEPTED
     got = cmd.mission_start()
     assert got.outcome is Outcome.DENIED
@@ -405,14 +405,14 @@ def test_a_first_waypoint_beyond_mis_dist_1wp_is_refused_on_the_ground_with_the_
     assert cmd.set_mode(NavState.MISSION).outcome is Outcome.DENIED
     assert not cmd.flying                                         # nothing moved
     # the limit is a parameter; 0 turns the check off, as in PX4
-    cmd2, _ = make(FakeMissions(far), MIS_DIST_1WP=0.0)
+    cmd2, _ = make(far, MIS_DIST_1WP=0.0)
     assert cmd2.arm().outcome is Outcome.ACCEPTED
     assert cmd2.mission_start().outcome is Outcome.ACCEPTED
 
 
 def test_a_mission_item_below_home_is_refused_and_an_upload_of_one_is_announced():
-    m = FakeMissions(inspection(2))
-    cmd, sim = make(m)
+    cmd, sim = make(inspection(2))
+    m = sim.log
     m.replace([item(0, TAKEOFF, z=5.0), item(1, WP, *ll(20.0, 0.0), z=-50.0)])
     assert sim.texts[-1] == "Mission rejected: item 1 is 50.0 m below home"   # said at upload
     assert cmd.arm().outcome is Outcome.ACCEPTED
@@ -497,14 +497,13 @@ def test_set_mission_current_with_reset_restarts_the_jump_counters():
 
 
 def test_a_mission_crossing_the_geofence_or_a_local_item_below_home_is_refused():
-    m = FakeMissions([item(0, TAKEOFF, z=5.0), item(1, WP, *ll(60.0, 0.0), z=5.0)])
-    cmd, _ = make(m, GF_MAX_HOR_DIST=50.0)
+    cmd, _ = make([item(0, TAKEOFF, z=5.0), item(1, WP, *ll(60.0, 0.0), z=5.0)], GF_MAX_HOR_DIST=50.0)
     assert cmd.arm().outcome is Outcome.ACCEPTED
     assert cmd.mission_start().reason == "Mission rejected: geofence violation for item 1 (50 m from home)"
-    cmd2, _ = make(FakeMissions([item(0, TAKEOFF, z=5.0), item(1, WP, *ll(10.0, 0.0), z=40.0)]), GF_MAX_VER_DIST=30.0)
+    cmd2, _ = make([item(0, TAKEOFF, z=5.0), item(1, WP, *ll(10.0, 0.0), z=40.0)], GF_MAX_VER_DIST=30.0)
     assert cmd2.arm().outcome is Outcome.ACCEPTED
     assert cmd2.mission_start().reason == "Mission rejected: geofence violation for item 1 (30 m above home)"
-    local = FakeMissions([item(0, TAKEOFF, z=5.0), item(1, WP, 10.0, 0.0, 30.0, frame=1)])   # z down: 30 m under
+    local = [item(0, TAKEOFF, z=5.0), item(1, WP, 10.0, 0.0, 30.0, frame=1)]   # z down: 30 m under
     cmd3, _ = make(local)
     assert cmd3.arm().outcome is Outcome.ACCEPTED
     assert cmd3.mission_start().reason == "Mission rejected: item 1 is 30.0 m below home"
@@ -513,8 +512,8 @@ def test_a_mission_crossing_the_geofence_or_a_local_item_below_home_is_refused()
 def test_arming_in_mission_mode_needs_a_mission_that_can_be_flown():
     """PX4 refuses to arm in AUTO.MISSION without a valid mission; arming and then sitting on the
     ground is what it avoids."""
-    far = FakeMissions([item(0, TAKEOFF, z=5.0), item(1, WP, *ll(5000.0, 0.0), z=5.0)])
-    cmd, sim = make(far)
+    cmd, sim = make([item(0, TAKEOFF, z=5.0), item(1, WP, *ll(5000.0, 0.0), z=5.0)])
+    far = sim.log
     far.replace([item(0, TAKEOFF, z=5.0)])                 # a fine mission, to choose the mode with
     assert cmd.set_mode(NavState.MISSION).outcome is Outcome.ACCEPTED
     far.replace([item(0, TAKEOFF, z=5.0), item(1, WP, *ll(5000.0, 0.0), z=5.0)])
@@ -579,7 +578,7 @@ def test_leaving_attitude_hold_brakes_where_the_vehicle_is_not_where_it_started(
 def test_update_steps_the_reference_every_tick_and_navigate_makes_the_decisions():
     """The per-tick update only moves the reference toward the target; that the take-off is
     done (and every other decision) is navigate's, at the navigator rate."""
-    cmd, sim = make(None)
+    cmd, sim = make()
     cmd.arm()
     cmd.takeoff(2.0)
     refs = []
@@ -593,7 +592,7 @@ def test_update_steps_the_reference_every_tick_and_navigate_makes_the_decisions(
 
 
 def test_a_command_between_navigator_steps_is_followed_from_the_next_tick():
-    cmd, sim = make(None)
+    cmd, sim = make()
     cmd.arm()
     cmd.takeoff(3.0)
     assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
@@ -606,7 +605,7 @@ def test_a_command_between_navigator_steps_is_followed_from_the_next_tick():
 
 
 def test_touchdown_is_detected_landed_time_after_the_vehicle_settles():
-    cmd, sim = make(None)
+    cmd, sim = make()
     cmd.arm()
     cmd.takeoff(2.0)
     assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
