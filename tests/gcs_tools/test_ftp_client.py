@@ -11,7 +11,7 @@ from firmware_py.gcs.services import GcsServices
 from gcs_tools import ftp_client as fc
 from gcs_tools.link import Link
 from quadsitl_common.mavlink_udp import mavlink, new_codec, parse_datagram
-from tests.firmware_py.gcs.test_services_fakes import Bench
+from tests.firmware_py.gcs.fakes import Bench, quiet_home
 
 TABLE = bytes(range(256)) * 4 + b"tail"        # 1028 bytes: not a multiple of 239
 
@@ -56,11 +56,10 @@ class Master:
                                    commander=self.bench.commander, view=self.bench.view,
                                    clock=self.bench.clock, files=files)
         if server_kw:
-            self.vehicle.ftp = type(self.vehicle.ftp)(files, **server_kw)
+            self.vehicle.probes.ftp = type(self.vehicle.probes.ftp)(files, **server_kw)
         for ls in self.vehicle.links:
             ls.intervals_us = {}
-        self.vehicle._next_home_us = 1 << 62
-        self.vehicle._home_sent = self.vehicle.home()
+        quiet_home(self.vehicle)
         self.mav = mavlink.MAVLink(self, srcSystem=255, srcComponent=190)
         self.rx, self.up_parser = new_codec(255, 190), new_codec(1, 1)
         self.inbox = deque()
@@ -70,7 +69,7 @@ class Master:
 
     @property
     def server(self):
-        return self.vehicle.ftp
+        return self.vehicle.probes.ftp
 
     def write(self, buf):                   # what pymavlink's MAVLink.send calls
         self.n_up += 1

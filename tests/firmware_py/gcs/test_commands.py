@@ -4,8 +4,8 @@ import math
 import pytest
 
 from firmware_py.navigation.commander import CommandResult, NavState, Outcome
-from quadsitl_common.mavlink_udp import mavlink as M, parse_datagram
-from tests.firmware_py.gcs.test_services_fakes import ORIGIN, Bench, ack, of_type
+from quadsitl_common.mavlink_udp import mavlink as M
+from tests.firmware_py.gcs.fakes import ORIGIN, Bench, ack, of_type
 
 NAN = math.nan
 
@@ -74,27 +74,8 @@ def test_land_and_return_to_launch(b, command, call):
     assert b.commander.calls == [(call,)]
 
 
-def test_a_command_the_commander_lacks_is_unsupported_not_a_crash(b):
-    class OldCommander:                       # the first commander: no rtl, no set_mode, ...
-        armed, landed, nav, home_ned = True, False, NavState.LOITER, (0.0, 0.0, 0.0)
-    b.gcs.commander = OldCommander()
-    for command in (M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_MISSION_START, M.MAV_CMD_DO_CHANGE_SPEED):
-        params = (NAN, 3.0) if command == M.MAV_CMD_DO_CHANGE_SPEED else ()
-        assert ack(b.command(command, *params), command).result == M.MAV_RESULT_UNSUPPORTED
-
-
 def test_unknown_command_is_unsupported(b):
     assert ack(b.command(31999), 31999).result == M.MAV_RESULT_UNSUPPORTED
-
-
-def test_a_command_for_another_component_is_not_ours_to_answer(b):
-    assert b.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, target=(1, 100)) == []
-    assert b.commander.calls == []
-
-
-@pytest.mark.parametrize("target", [(0, 0), (1, 0), (1, 1)])
-def test_broadcast_and_our_ids_are_accepted(b, target):
-    assert ack(b.command(M.MAV_CMD_NAV_LAND, target=target), M.MAV_CMD_NAV_LAND)
 
 
 def test_a_duplicate_within_one_second_is_re_acked_without_re_executing(b):
@@ -221,24 +202,6 @@ def test_do_reposition_relative_altitude_and_unset_fields_keep_current(b):
     assert alt == pytest.approx(ORIGIN[2] + 10.0) and math.isnan(yaw)
 
 
-def test_preflight_storage_write_read_and_reset(b):
-    b.params.set("MIS_TAKEOFF_ALT", 7.0)
-    assert ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1), 245).result == M.MAV_RESULT_ACCEPTED
-    b.params.set("MIS_TAKEOFF_ALT", 9.0)                           # in RAM only
-    b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 0)                      # read back what was written
-    assert b.params.get("MIS_TAKEOFF_ALT") == 7.0
-    b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 2)
-    assert b.params.get("MIS_TAKEOFF_ALT") == 2.5
-    b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 0)
-    assert b.params.get("MIS_TAKEOFF_ALT") == 2.5                  # the reset was written too
-
-
-def test_preflight_storage_read_or_reset_refused_while_armed(b):
-    b.commander.armed = True
-    assert ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 2), 245).result == M.MAV_RESULT_TEMPORARILY_REJECTED
-    assert ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1), 245).result == M.MAV_RESULT_ACCEPTED
-
-
 def test_reboot_is_acked_then_requested_from_the_main_loop(b):
     assert ack(b.command(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1), 246).result == M.MAV_RESULT_ACCEPTED
     assert b.gcs.reboot_requested
@@ -258,70 +221,20 @@ def test_command_int_and_command_long_reach_the_same_command(b):
     assert b.commander.calls == [("land",), ("land",)]
 
 
-def test_do_set_mode_without_set_mode_falls_back_to_the_commands_that_enter_the_mode(b):
-    class FirstCommander:                    # arm/takeoff/hold/land only
-        armed, landed, nav, home_ned = True, False, NavState.TAKEOFF, (0.0, 0.0, 0.0)
-        calls = []
-
-        def hold(self):
-            self.calls.append("hold")
-            return CommandResult(Outcome.ACCEPTED)
-
-        def land(self):
-            self.calls.append("land")
-            return CommandResult(Outcome.ACCEPTED)
-    b.gcs.commander = c = FirstCommander()
-    assert ack(b.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 3), 176).result == M.MAV_RESULT_ACCEPTED
-    assert ack(b.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 6), 176).result == M.MAV_RESULT_ACCEPTED
-    assert ack(b.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 5), 176).result == M.MAV_RESULT_UNSUPPORTED
-    assert c.calls == ["hold", "land"]
-
-
-def test_a_command_for_another_system_is_ignored(b):
-    out = b.command(M.MAV_CMD_NAV_LAND, target=(7, 1))
-    assert of_type(out, "COMMAND_ACK") == [] and b.commander.calls == []
-    assert b.gcs.bad == {}                     # normal behind a router: not an error, no STATUSTEXT
-    assert of_type(out, "STATUSTEXT") == []
-
-
-def test_an_eeprom_write_that_takes_time_is_acked_in_progress_then_accepted():
-    b = Bench(board="mega2560")                   # ATmega2560 EEPROM: 3.3 ms a byte
-    b.params.set("MIS_TAKEOFF_ALT", 7.0)
-    b.params.set("MPC_XY_VEL_MAX", 3.0)
-    first = ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1), 245)
-    assert first.result == M.MAV_RESULT_IN_PROGRESS
-    finals, t = [], 0
-    while not finals and t < 400:
-        finals = of_type(b.tick(), "COMMAND_ACK")
-        t += 1
-    assert finals[0].result == M.MAV_RESULT_ACCEPTED and finals[0].progress == 100
-    assert 5 < t < 400                            # tens of bytes: tens of ms of simulated time
-    b.params.set("MIS_TAKEOFF_ALT", 9.0)
-    b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 0)
-    assert b.params.get("MIS_TAKEOFF_ALT") == 7.0
-
-
-def test_fram_writes_are_acked_accepted_at_once(b):
-    b.params.set("MIS_TAKEOFF_ALT", 7.0)
-    assert ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1), 245).result == M.MAV_RESULT_ACCEPTED
-
-
-def test_each_photo_of_the_navigator_is_announced_by_camera_trigger_on_every_link(b):
-    b.commander.camera_triggers = [1_000_000, 1_250_000]
-    b.clock.t_us += 1
-    b.gcs.update()
-    for link in b.links:
-        shots = of_type([m for d in link.sent for m in parse_datagram(b.rx, d)[0]], "CAMERA_TRIGGER")
-        assert [(s.time_usec, s.seq) for s in shots] == [(1_000_000, 1), (1_250_000, 2)]
-    assert b.commander.camera_triggers == []
-
-
-def test_land_start_and_trigger_distance_reach_the_commander_or_are_unsupported(b):
-    assert ack(b.command(M.MAV_CMD_DO_LAND_START), 189).result == M.MAV_RESULT_UNSUPPORTED   # fake has none
+def test_land_start_and_trigger_distance_reach_the_commander(b):
+    assert ack(b.command(M.MAV_CMD_DO_LAND_START), 189).result == M.MAV_RESULT_ACCEPTED
     assert ack(b.command(M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, -1), 206).result == M.MAV_RESULT_DENIED
+    assert ack(b.command(M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, 5.0), 206).result == M.MAV_RESULT_ACCEPTED
+    assert b.commander.calls == [("land_start",), ("set_trigger_distance", 5.0)]
 
 
 def test_image_capture_commands_reach_the_navigator(b):
     assert ack(b.command(M.MAV_CMD_IMAGE_START_CAPTURE, 0, 2.0, 10), 2000).result == M.MAV_RESULT_ACCEPTED
     assert ack(b.command(M.MAV_CMD_IMAGE_STOP_CAPTURE), 2001).result == M.MAV_RESULT_ACCEPTED
     assert b.commander.calls == [("start_capture", 2.0, 10), ("stop_capture",)]
+
+
+def test_autopilot_capabilities_are_answered_also_when_asked_of_another_component(b):
+    out = b.command(M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1, target=(1, 7))
+    assert ack(out, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES).result == M.MAV_RESULT_ACCEPTED
+    assert of_type(out, "AUTOPILOT_VERSION")

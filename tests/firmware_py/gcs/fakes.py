@@ -1,5 +1,6 @@
-"""Fakes for the GcsServices specs: a link, a clock, a commander with the navigation API, a
-vehicle view, and a client that talks to the services over the fake link. No tests here."""
+"""Fakes for the GcsServices specs: a link, a clock, a commander and a vehicle view that
+implement the Protocols of gcs/views.py fully, and a client that talks to the services over
+the fake link. No tests here."""
 import math
 
 from firmware_py.gcs.services import GcsServices
@@ -45,10 +46,15 @@ class FakeCommander:
         self.home_ned = None
         self.home_geodetic = None
         self.failsafe = None
+        self.camera_triggers = []
         self.prearm = None
         self.calls = []
         self.results = {}
         self.heartbeats = []
+
+    @property
+    def mode(self):
+        return self.nav
 
     def _do(self, name, *args):
         self.calls.append((name, *args))
@@ -84,9 +90,6 @@ class FakeCommander:
     def stop_capture(self):
         return self._do("stop_capture")
 
-    def hold(self):
-        return self._do("hold")
-
     def rtl(self):
         return self._do("rtl")
 
@@ -107,6 +110,12 @@ class FakeCommander:
 
     def reposition(self, lat, lon, alt_amsl, yaw_rad):
         return self._do("reposition", lat, lon, alt_amsl, yaw_rad)
+
+    def land_start(self):
+        return self._do("land_start")
+
+    def set_trigger_distance(self, dist_m):
+        self.calls.append(("set_trigger_distance", dist_m))     # the real one answers nothing
 
     def gcs_heartbeat(self, now_us):
         self.heartbeats.append(now_us)
@@ -146,7 +155,6 @@ class FakeView:
     def loop_timing(self):
         return self.timing
 
-
     def sensor_health_bits(self):
         return 0xFFFFFFFF
 
@@ -165,6 +173,12 @@ def param_store(board="pixhawk"):
     return params
 
 
+def quiet_home(gcs):
+    """No HOME_POSITION broadcast unless home moves (or a test sets `streams.home.next_us`)."""
+    gcs.streams.home.next_us = 1 << 62
+    gcs.streams.home.sent = gcs.home()
+
+
 class Bench:
     """GcsServices on two fake links with the fakes above, and a pymavlink client (255/190)."""
 
@@ -178,8 +192,7 @@ class Bench:
                 ls.intervals_us = {}
         self.client = new_codec(255, 190)
         self.rx = new_codec(255, 190)
-        self.gcs._next_home_us = 1 << 62       # no HOME_POSITION broadcast unless a test wants it
-        self.gcs._home_sent = self.gcs.home()
+        quiet_home(self.gcs)
 
     def send(self, msg, link=0):
         self.links[link].inbox.append(msg.pack(self.client))

@@ -1,11 +1,12 @@
 """The parameter protocol: list (paced, with count and index), read by name or index, set with
-range check and a PARAM_VALUE echo of the row's type also when refused, bytewise INT32."""
+range check and a PARAM_VALUE echo of the row's type also when refused, bytewise INT32; and
+MAV_CMD_PREFLIGHT_STORAGE (an EEPROM write that takes time is acked IN_PROGRESS first)."""
 import struct
 
 import pytest
 
 from quadsitl_common.mavlink_udp import mavlink as M
-from tests.firmware_py.gcs.test_services_fakes import Bench, of_type
+from tests.firmware_py.gcs.fakes import Bench, ack, of_type
 
 
 @pytest.fixture
@@ -99,3 +100,43 @@ def test_an_unknown_parameter_gets_no_value_but_a_statustext_every_time(b):
     assert [m.text for m in of_type(b.tick(), "STATUSTEXT")] == ["[pm] unknown param: NO_SUCH"]
     b.send(b.client.param_request_read_encode(1, 1, b"", 999))
     assert [m.text for m in of_type(b.tick(), "STATUSTEXT")] == ["[pm] unknown param ID: 999"]
+
+
+def test_preflight_storage_write_read_and_reset(b):
+    b.params.set("MIS_TAKEOFF_ALT", 7.0)
+    assert ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1), 245).result == M.MAV_RESULT_ACCEPTED
+    b.params.set("MIS_TAKEOFF_ALT", 9.0)                           # in RAM only
+    b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 0)                      # read back what was written
+    assert b.params.get("MIS_TAKEOFF_ALT") == 7.0
+    b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 2)
+    assert b.params.get("MIS_TAKEOFF_ALT") == 2.5
+    b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 0)
+    assert b.params.get("MIS_TAKEOFF_ALT") == 2.5                  # the reset was written too
+
+
+def test_preflight_storage_read_or_reset_refused_while_armed(b):
+    b.commander.armed = True
+    assert ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 2), 245).result == M.MAV_RESULT_TEMPORARILY_REJECTED
+    assert ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1), 245).result == M.MAV_RESULT_ACCEPTED
+
+
+def test_an_eeprom_write_that_takes_time_is_acked_in_progress_then_accepted():
+    b = Bench(board="mega2560")                   # ATmega2560 EEPROM: 3.3 ms a byte
+    b.params.set("MIS_TAKEOFF_ALT", 7.0)
+    b.params.set("MPC_XY_VEL_MAX", 3.0)
+    first = ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1), 245)
+    assert first.result == M.MAV_RESULT_IN_PROGRESS
+    finals, t = [], 0
+    while not finals and t < 400:
+        finals = of_type(b.tick(), "COMMAND_ACK")
+        t += 1
+    assert finals[0].result == M.MAV_RESULT_ACCEPTED and finals[0].progress == 100
+    assert 5 < t < 400                            # tens of bytes: tens of ms of simulated time
+    b.params.set("MIS_TAKEOFF_ALT", 9.0)
+    b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 0)
+    assert b.params.get("MIS_TAKEOFF_ALT") == 7.0
+
+
+def test_fram_writes_are_acked_accepted_at_once(b):
+    b.params.set("MIS_TAKEOFF_ALT", 7.0)
+    assert ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1), 245).result == M.MAV_RESULT_ACCEPTED

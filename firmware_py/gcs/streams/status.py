@@ -1,0 +1,106 @@
+"""The identity and health streams: HEARTBEAT (PX4 modes), SYS_STATUS, EXTENDED_SYS_STATE,
+BATTERY_STATUS and AUTOPILOT_VERSION (what this firmware really does). One function per message."""
+from __future__ import annotations
+
+import math
+
+from quadsitl_common.mavlink_udp import mavlink
+
+from .. import px4_modes
+from .sources import StreamSources
+
+M = mavlink
+SENSOR_BITS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL |
+               M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE |
+               M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS |
+               M.MAV_SYS_STATUS_AHRS | M.MAV_SYS_STATUS_SENSOR_BATTERY)
+PREARM_BIT = M.MAV_SYS_STATUS_PREARM_CHECK
+# What we really do (AUTOPILOT_VERSION.capabilities): MISSION_ITEM_INT missions, COMMAND_INT,
+# bytewise PARAM_VALUE encoding, MAVLink 2. Not: offboard setpoints, terrain; nor FTP yet (gcs/ftp.py serves it).
+CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT |
+                M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+FIRMWARE_VERSION = (0, 4, 0)    # major, minor, patch of this firmware: AUTOPILOT_VERSION.middleware_sw_version
+# flight_sw_version is the PX4 release whose dialect and behaviour this emulates: QGroundControl
+# warns ("supports PX4 Pro firmware Version 1.4.1 and above") on anything older, 0 included
+PX4_COMPATIBLE_VERSION = (1, 15, 0)
+FIRMWARE_VERSION_TYPE_DEV = 0
+UID_PREFIX = 0x5153_4954_0000_0000   # "QSIT": uid = prefix | system id, stable across reboots
+MAX_CELLS = 10                       # BATTERY_STATUS.voltages
+NO_CELL_MV = 65535
+
+
+def base_mode(src: StreamSources) -> int:
+    main, _ = px4_modes.of_nav(src.commander.mode)
+    mode = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED | \
+        M.MAV_MODE_FLAG_GUIDED_ENABLED           # PX4 get_mavlink_navigation_mode()
+    mode |= M.MAV_MODE_FLAG_AUTO_ENABLED if main == "AUTO" else M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    if src.commander.armed:
+        mode |= M.MAV_MODE_FLAG_SAFETY_ARMED
+    return mode
+
+
+def system_status(src: StreamSources) -> int:
+    c = src.commander
+    if c.failsafe:
+        return M.MAV_STATE_CRITICAL
+    return M.MAV_STATE_ACTIVE if c.armed else M.MAV_STATE_STANDBY
+
+
+def heartbeat(src: StreamSources, mav, now: int) -> list:
+    custom = px4_modes.custom_mode(*px4_modes.of_nav(src.commander.mode))
+    return [mav.heartbeat_encode(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base_mode(src), custom,
+                                 system_status(src))]
+
+
+def sys_status(src: StreamSources, mav, now: int) -> list:
+    v = src.view
+    health = v.sensor_health_bits() & SENSOR_BITS
+    present = SENSOR_BITS | PREARM_BIT
+    if src.commander.prearm_failure() is None:
+        health |= PREARM_BIT
+    b = v.batteries()
+    volt_mv = int(b[0].voltage_v * 1000) if b and math.isfinite(b[0].voltage_v) else 65535
+    amps_ca = int(sum(x.current_a for x in b) * 100) if b else -1
+    remaining = int(min(x.remaining for x in b) * 100) if b and all(x.remaining >= 0 for x in b) else -1
+    overruns, late, p99_us = v.loop_timing()
+    # errors_count1..4 are autopilot-specific: sim-link bad input, task overruns, and in
+    # real time the ticks that started > 0.5 ms late and the p99 tick-start lateness [us]
+    return [mav.sys_status_encode(present, present, health, min(int(v.load() * 1000), 1000), volt_mv,
+                                  amps_ca, remaining, 0, src.bad_input_total() % 65536,
+                                  v.bad_input_count() % 65536, min(overruns, 65535), min(late, 65535),
+                                  min(int(p99_us), 65535))]
+
+
+def extended_sys_state(src: StreamSources, mav, now: int) -> list:
+    return [mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, src.commander.landed_state())]
+
+
+def battery_status(src: StreamSources, mav, now: int) -> list:
+    """One BATTERY_STATUS per pack."""
+    cells = src.params.get("BAT_N_CELLS")
+    out = []
+    for b in src.view.batteries():
+        volts = [NO_CELL_MV] * MAX_CELLS            # per cell [mV]
+        if math.isfinite(b.voltage_v):
+            for i in range(min(int(cells), MAX_CELLS)):
+                volts[i] = min(int(b.voltage_v / cells * 1000), NO_CELL_MV - 1)
+        amps_ca = int(b.current_a * 100) if math.isfinite(b.current_a) else -1
+        remaining = int(round(b.remaining * 100)) if b.remaining >= 0 else -1
+        out.append(mav.battery_status_encode(b.index, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO,
+                                             32767, volts, amps_ca, -1, -1, remaining))
+    return out
+
+
+def _packed(version: tuple[int, int, int]) -> int:
+    major, minor, patch = version
+    return (major << 24) | (minor << 16) | (patch << 8) | FIRMWARE_VERSION_TYPE_DEV
+
+
+def autopilot_version(src: StreamSources, mav, now: int) -> list:
+    return [mav.autopilot_version_encode(CAPABILITIES, _packed(PX4_COMPATIBLE_VERSION), _packed(FIRMWARE_VERSION),
+                                         0, 0, list(b"quadsitl"), [0] * 8, [0] * 8, 0, 0,
+                                         UID_PREFIX | src.system_id)]
+
+
+STREAMS = {"HEARTBEAT": heartbeat, "SYS_STATUS": sys_status, "EXTENDED_SYS_STATE": extended_sys_state,
+           "BATTERY_STATUS": battery_status, "AUTOPILOT_VERSION": autopilot_version}
