@@ -21,7 +21,7 @@ from gcs_tools import mission_client as mc
 from gcs_tools import mission_files as mf
 from gcs_tools import mission_plan, mission_wpl
 from gcs_tools.link import Link, LinkError, add_connection_args
-from gcs_tools.mission_model import MissionFileError, validate_mission
+from gcs_tools.mission_model import MissionFileError, diff_missions, validate_mission
 
 
 class ProgressBar:
@@ -174,7 +174,7 @@ def run_verify(args) -> int:
     except LinkError as exc:
         bar.abandon()
         return _fail("verify", str(exc))
-    diffs = mc.diff_missions(expected, actual, names=(str(args.file), "vehicle"))
+    diffs = diff_missions(expected, actual, names=(str(args.file), "vehicle"))
     if not diffs:
         print(f"vehicle mission matches {args.file} ({len(expected.items)} items)")
         return 0

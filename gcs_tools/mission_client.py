@@ -22,18 +22,16 @@ its clock, which lockstep at --speed max runs several times faster than ours.
 """
 from __future__ import annotations
 
-import math
 import time
 
 from gcs_tools.link import LinkError, result_name
-from gcs_tools.mission_model import Mission, command_name, f32, frame_name, make_item, validate_mission
+from gcs_tools.mission_model import Mission, command_name, make_item, validate_mission
 from pymavlink.dialects.v20 import common as mavlink
-from quadsitl_common.mission_items import INT_GLOBAL_FRAMES, TO_INT_FRAME
+from quadsitl_common.mission_items import TO_INT_FRAME
 
 M = mavlink
 
-__all__ = ["MissionTransferError", "clear", "diff_missions", "download", "mission_from_log", "set_current",
-           "upload"]
+__all__ = ["MissionTransferError", "clear", "download", "mission_from_log", "set_current", "upload"]
 
 RETRY_S = 1.5          # silence before the ground side sends again (QGC's ack timeout is of this order)
 VEHICLE_RETRY_S = 1.0  # ... or this much of the vehicle's clock, whichever ends first
@@ -384,51 +382,3 @@ def set_current(link, seq: int) -> None:
     s.exchange(lambda attempt: link.mav.mission_set_current_send(s.ts, s.tc, seq),
                lambda m: True if m.get_type() == "MISSION_CURRENT" and m.seq == seq else None,
                ["MISSION_CURRENT"], "MISSION_SET_CURRENT")
-
-
-# ---------------------------------------------------------------------------- comparing
-def _same_float(a: float, b: float) -> bool:
-    a, b = f32(a), f32(b)
-    return a == b or (math.isnan(a) and math.isnan(b))
-
-
-def _xy_diff(x, y, f: str, label: str) -> str:
-    """An x/y difference in the file's units: degrees in global frames (the wire's degE7 / 1e7),
-    else the raw value (LOCAL_NED metres * 1e4, MISSION-frame params)."""
-    vx, vy = int(getattr(x, f)), int(getattr(y, f))
-    if all(TO_INT_FRAME.get(m.frame, m.frame) in INT_GLOBAL_FRAMES for m in (x, y)):
-        return f"{label} {vx / 1e7:.7f} != {vy / 1e7:.7f}"
-    return f"{f} {vx} != {vy}"
-
-
-def diff_missions(a, b, names: tuple[str, str] = ("file", "vehicle")) -> list[str]:
-    """What differs between two missions (Mission or item lists), one line per field.
-
-    Compared to the precision the wire keeps (degE7, float32): seq, frame (GLOBAL and
-    GLOBAL_INT count as the same, likewise the relative-altitude pair), command,
-    autocontinue, param1..4 (NaN equals NaN), x, y, z. ``current`` and the targets are
-    not part of a mission, nor is the home (a vehicle keeps its own). Empty when equal.
-    """
-    ia = a.items if isinstance(a, Mission) else list(a)
-    ib = b.items if isinstance(b, Mission) else list(b)
-    out = []
-    if len(ia) != len(ib):
-        out.append(f"count: {names[0]} has {len(ia)} items, {names[1]} has {len(ib)}")
-    for x, y in zip(ia, ib):
-        diffs = []
-        for f in ("seq", "command", "autocontinue"):
-            if int(getattr(x, f)) != int(getattr(y, f)):
-                diffs.append(f"{f} {getattr(x, f)} != {getattr(y, f)}")
-        for f, label in (("x", "lat"), ("y", "lon")):
-            if int(getattr(x, f)) != int(getattr(y, f)):
-                diffs.append(_xy_diff(x, y, f, label))
-        fx, fy = (TO_INT_FRAME.get(m.frame, m.frame) for m in (x, y))
-        if fx != fy:
-            diffs.append(f"frame {frame_name(x.frame)} != {frame_name(y.frame)}")
-        for f in ("param1", "param2", "param3", "param4", "z"):
-            if not _same_float(getattr(x, f), getattr(y, f)):
-                diffs.append(f"{f} {f32(getattr(x, f)):g} != {f32(getattr(y, f)):g}")
-        if diffs:
-            out.append(f"item {x.seq} ({command_name(x.command)}): " + ", ".join(diffs)
-                       + f"  [{names[0]} != {names[1]}]")
-    return out

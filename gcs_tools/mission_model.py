@@ -1,4 +1,5 @@
-"""A mission as the ground tools hold it, and the checks an upload needs.
+"""A mission as the ground tools hold it, the checks an upload needs, and what counts as the
+same mission (:func:`diff_missions`, to the precision the wire keeps).
 
 A :class:`Mission` is what a vehicle stores: a list of MISSION_ITEM_INT messages numbered
 from 0 (no home item, as PX4 keeps it), plus the planned home the file carried. Every file
@@ -27,7 +28,7 @@ from quadsitl_common import mission_items as mi
 M = mavlink
 
 __all__ = ["Mission", "MissionFileError", "atomic_write", "check_coordinates", "check_item_fields",
-           "check_number", "command_name", "frame_name", "item_coordinates", "jump_param1", "make_item",
+           "check_number", "command_name", "diff_missions", "frame_name", "item_coordinates", "jump_param1", "make_item",
            "quantise_home", "validate_mission"]
 
 KNOWN_COMMANDS = {v for v, e in M.enums["MAV_CMD"].items() if not e.name.endswith("ENUM_END")}
@@ -223,3 +224,51 @@ def jump_param1(item, offset: int) -> float:
     """A DO_JUMP's param1 (its target seq) shifted by ``offset``, as a file numbers items;
     any other item's param1 unchanged."""
     return item.param1 + offset if item.command == mi.CMD_DO_JUMP else item.param1
+
+
+# ---------------------------------------------------------------------------- comparing
+def _same_float(a: float, b: float) -> bool:
+    a, b = f32(a), f32(b)
+    return a == b or (math.isnan(a) and math.isnan(b))
+
+
+def _xy_diff(x, y, f: str, label: str) -> str:
+    """An x/y difference in the file's units: degrees in global frames (the wire's degE7 / 1e7),
+    else the raw value (LOCAL_NED metres * 1e4, MISSION-frame params)."""
+    vx, vy = int(getattr(x, f)), int(getattr(y, f))
+    if all(mi.TO_INT_FRAME.get(m.frame, m.frame) in mi.INT_GLOBAL_FRAMES for m in (x, y)):
+        return f"{label} {vx / 1e7:.7f} != {vy / 1e7:.7f}"
+    return f"{f} {vx} != {vy}"
+
+
+def diff_missions(a, b, names: tuple[str, str] = ("file", "vehicle")) -> list[str]:
+    """What differs between two missions (Mission or item lists), one line per field.
+
+    Compared to the precision the wire keeps (degE7, float32): seq, frame (GLOBAL and
+    GLOBAL_INT count as the same, likewise the relative-altitude pair), command,
+    autocontinue, param1..4 (NaN equals NaN), x, y, z. ``current`` and the targets are
+    not part of a mission, nor is the home (a vehicle keeps its own). Empty when equal.
+    """
+    ia = a.items if isinstance(a, Mission) else list(a)
+    ib = b.items if isinstance(b, Mission) else list(b)
+    out = []
+    if len(ia) != len(ib):
+        out.append(f"count: {names[0]} has {len(ia)} items, {names[1]} has {len(ib)}")
+    for x, y in zip(ia, ib):
+        diffs = []
+        for f in ("seq", "command", "autocontinue"):
+            if int(getattr(x, f)) != int(getattr(y, f)):
+                diffs.append(f"{f} {getattr(x, f)} != {getattr(y, f)}")
+        for f, label in (("x", "lat"), ("y", "lon")):
+            if int(getattr(x, f)) != int(getattr(y, f)):
+                diffs.append(_xy_diff(x, y, f, label))
+        fx, fy = (mi.TO_INT_FRAME.get(m.frame, m.frame) for m in (x, y))
+        if fx != fy:
+            diffs.append(f"frame {frame_name(x.frame)} != {frame_name(y.frame)}")
+        for f in ("param1", "param2", "param3", "param4", "z"):
+            if not _same_float(getattr(x, f), getattr(y, f)):
+                diffs.append(f"{f} {f32(getattr(x, f)):g} != {f32(getattr(y, f)):g}")
+        if diffs:
+            out.append(f"item {x.seq} ({command_name(x.command)}): " + ", ".join(diffs)
+                       + f"  [{names[0]} != {names[1]}]")
+    return out

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from gcs_tools import mission_files as mf
 from gcs_tools.mission_cli import register
-from gcs_tools.mission_client import diff_missions
+from gcs_tools.mission_model import diff_missions
 from tests.e2e.sitl_run import Sitl
 
 DATA = Path(__file__).parents[1] / "gcs_tools" / "data" / "missions"

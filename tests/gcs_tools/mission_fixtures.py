@@ -49,3 +49,10 @@ def odd_mission():
              make_item(5, M.MAV_CMD_DO_JUMP, 0, 0, 0, (1, 2, 0, 0), frame=M.MAV_FRAME_MISSION, autocontinue=0),
              make_item(6, M.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0, 0, 0, frame=M.MAV_FRAME_MISSION)]
     return Mission(items, (-15.7939123, -47.8828456, 1172.078))
+
+
+def short_mission(n=3):
+    """Take-off and n - 1 waypoints north of the default home, no planned home."""
+    items = [make_item(0, M.MAV_CMD_NAV_TAKEOFF, -15.7939, -47.8828, 5, (0, 0, 0, math.nan))]
+    items += [make_item(k, M.MAV_CMD_NAV_WAYPOINT, -15.7939 + 1e-4 * k, -47.8828, 5) for k in range(1, n)]
+    return Mission(items, None)

@@ -1,7 +1,6 @@
 """The ground side of the mission protocol against a scripted vehicle: what it sends, how it
 copes with loss and legacy requests, and how refusals read. No sockets, no wall clock: a
 silent vehicle is one whose time_boot_ms moves on by 2 s with each recv() and no answer."""
-import math
 import struct
 
 import pytest
@@ -9,7 +8,8 @@ import pytest
 from gcs_tools.link import Link
 
 from gcs_tools import mission_client as mc
-from gcs_tools.mission_model import M, Mission, MissionFileError, make_item
+from gcs_tools.mission_model import M, Mission, MissionFileError, diff_missions, make_item
+from tests.gcs_tools.mission_fixtures import short_mission
 
 GCS = (255, 190)
 VEHICLE = (1, 1)
@@ -20,12 +20,6 @@ def no_minimum_wait(monkeypatch):
     """The fake vehicle's clock is the only one that moves here (the real minimum guards
     against a socket backlog, which a fake has not)."""
     monkeypatch.setattr(mc, "MIN_WAIT_S", 0.0)
-
-
-def mission(n=3):
-    items = [make_item(0, M.MAV_CMD_NAV_TAKEOFF, -15.7939, -47.8828, 5, (0, 0, 0, math.nan))]
-    items += [make_item(k, M.MAV_CMD_NAV_WAYPOINT, -15.7939 + 1e-4 * k, -47.8828, 5) for k in range(1, n)]
-    return Mission(items, None)
 
 
 class FakeMav:
@@ -161,7 +155,7 @@ def sent_kinds(link):
 def test_upload_answers_each_request_and_reports_progress():
     v = Vehicle()
     link, seen = FakeLink(v), []
-    mc.upload(link, mission(3), progress=lambda d, n: seen.append((d, n)))
+    mc.upload(link, short_mission(3), progress=lambda d, n: seen.append((d, n)))
     assert sent_kinds(link) == ["COUNT", "MISSION_ITEM_INT", "MISSION_ITEM_INT", "MISSION_ITEM_INT"]
     assert [m.seq for m in v.stored] == [0, 1, 2]
     assert [m.current for m in v.stored] == [1, 0, 0]                     # QGC marks the first current
@@ -172,14 +166,14 @@ def test_upload_answers_each_request_and_reports_progress():
 def test_legacy_mission_request_is_answered_with_mission_item_int():
     v = Vehicle(legacy=True)
     link = FakeLink(v)
-    mc.upload(link, mission(2))
+    mc.upload(link, short_mission(2))
     assert sent_kinds(link).count("MISSION_ITEM_INT") == 2 and len(v.stored) == 2
 
 
 def test_lost_count_and_lost_item_are_sent_again():
     v = Vehicle(drop=["COUNT", "MISSION_ITEM_INT"])
     link = FakeLink(v)
-    mc.upload(link, mission(3))
+    mc.upload(link, short_mission(3))
     assert sent_kinds(link) == ["COUNT", "COUNT", "MISSION_ITEM_INT", "MISSION_ITEM_INT",
                                 "MISSION_ITEM_INT", "MISSION_ITEM_INT"]
     assert [m.seq for m in v.stored] == [0, 1, 2]
@@ -190,7 +184,7 @@ def test_re_requests_do_not_count_twice_in_progress():
     link, seen = FakeLink(v), []
     original = v.request
     v.request = lambda seq: (original(seq), original(seq))    # every request arrives twice
-    mc.upload(link, mission(3), progress=lambda d, n: seen.append(d))
+    mc.upload(link, short_mission(3), progress=lambda d, n: seen.append(d))
     assert seen == sorted(seen) and seen[-1] == 3 and max(seen.count(d) for d in (1, 2)) == 1
 
 
@@ -198,7 +192,7 @@ def test_silent_vehicle_gives_up_after_the_retries():
     v = Vehicle(drop=["COUNT"] * 99)
     link = FakeLink(v)
     with pytest.raises(mc.MissionTransferError, match="no answer to the MISSION_COUNT"):
-        mc.upload(link, mission(2))
+        mc.upload(link, short_mission(2))
     assert sent_kinds(link) == ["COUNT"] * (mc.MAX_RETRIES + 1)
 
 
@@ -206,7 +200,7 @@ def test_no_space_is_a_readable_refusal_with_the_vehicle_reason():
     v = Vehicle(capacity=17)
     link = FakeLink(v)
     with pytest.raises(mc.MissionTransferError) as exc:
-        mc.upload(link, mission(30))
+        mc.upload(link, short_mission(30))
     assert str(exc.value) == ("vehicle refused the mission: MAV_MISSION_NO_SPACE "
                               "(Mission rejected: too many items)")
     assert sent_kinds(link) == ["COUNT"]
@@ -216,7 +210,7 @@ def test_refused_item_is_named():
     v = Vehicle(refuse_item=1)
     with pytest.raises(mc.MissionTransferError,
                        match=r"refused the mission at item 1 \(NAV_WAYPOINT\): MAV_MISSION_INVALID_PARAM5_X"):
-        mc.upload(FakeLink(v), mission(3))
+        mc.upload(FakeLink(v), short_mission(3))
     assert v.stored == []
 
 
@@ -233,14 +227,14 @@ def test_a_tlog_cannot_be_uploaded_to():
     link = FakeLink(Vehicle())
     link.is_log = True
     with pytest.raises(mc.MissionTransferError, match=r"\.tlog"):
-        mc.upload(link, mission(2))
+        mc.upload(link, short_mission(2))
 
 
 def test_download_retries_a_lost_item_acks_and_takes_home_position():
-    v = Vehicle(stored=mission(3).items, drop=["REQUEST_INT"], home=(-157939000, -478828000, 1172078))
+    v = Vehicle(stored=short_mission(3).items, drop=["REQUEST_INT"], home=(-157939000, -478828000, 1172078))
     link, seen = FakeLink(v), []
     got = mc.download(link, progress=lambda d, n: seen.append((d, n)))
-    assert mc.diff_missions(got, mission(3)) == []
+    assert diff_missions(got, short_mission(3)) == []
     assert sent_kinds(link)[:4] == ["REQUEST_LIST", "REQUEST_INT", "REQUEST_LIST", "REQUEST_INT"]
     assert ("ACK", {"type": M.MAV_MISSION_ACCEPTED}) in link.mav.sent
     assert got.home == (-15.7939, -47.8828, 1172.078)
@@ -248,12 +242,12 @@ def test_download_retries_a_lost_item_acks_and_takes_home_position():
 
 
 def test_download_reopens_a_transfer_the_vehicle_dropped():
-    v = Vehicle(stored=mission(3).items, drop=["REQUEST_INT"], forgetful=True)
-    assert mc.diff_missions(mc.download(FakeLink(v)), mission(3)) == []
+    v = Vehicle(stored=short_mission(3).items, drop=["REQUEST_INT"], forgetful=True)
+    assert diff_missions(mc.download(FakeLink(v)), short_mission(3)) == []
 
 
 def test_download_notices_the_mission_changing_under_it():
-    v = Vehicle(stored=mission(3).items, drop=["REQUEST_INT"])
+    v = Vehicle(stored=short_mission(3).items, drop=["REQUEST_INT"])
     original = v.on
 
     def on(kind, f):
@@ -268,46 +262,26 @@ def test_download_notices_the_mission_changing_under_it():
 def test_upload_starts_over_when_the_vehicle_gives_up():
     v = Vehicle(give_up=1)
     link = FakeLink(v)
-    mc.upload(link, mission(3))
+    mc.upload(link, short_mission(3))
     assert sent_kinds(link).count("COUNT") == 2 and [m.seq for m in v.stored] == [0, 1, 2]
 
 
 def test_upload_stops_when_the_vehicle_keeps_giving_up():
     v = Vehicle(give_up=99)
     with pytest.raises(mc.MissionTransferError, match=r"at item 1 \(NAV_WAYPOINT\): MAV_MISSION_ERROR"):
-        mc.upload(FakeLink(v), mission(3))
+        mc.upload(FakeLink(v), short_mission(3))
     assert v.give_up == 99 - mc.UPLOAD_ATTEMPTS
 
 
 def test_download_without_home_position_has_no_home():
-    got = mc.download(FakeLink(Vehicle(stored=mission(2).items)))
+    got = mc.download(FakeLink(Vehicle(stored=short_mission(2).items)))
     assert got.home is None and len(got.items) == 2
 
 
 def test_clear_empties_the_vehicle():
-    v = Vehicle(stored=mission(2).items)
+    v = Vehicle(stored=short_mission(2).items)
     mc.clear(FakeLink(v))
     assert v.stored == []
-
-
-def test_diff_missions_sees_what_matters_and_only_that():
-    a = mission(3)
-    same = Mission([make_item(k, it.command, it.x / 1e7, it.y / 1e7, it.z,
-                              (it.param1, it.param2, it.param3, it.param4), M.MAV_FRAME_GLOBAL_RELATIVE_ALT)
-                    for k, it in enumerate(a.items)], home=(1.0, 2.0, 3.0))
-    same.items[0].current = 1
-    assert mc.diff_missions(a, same) == []           # float/_INT frame, current, home: not differences
-    other = mission(3)
-    other.items[1].z = 6.0
-    other.items[2].x += 1
-    diffs = mc.diff_missions(a, other)
-    assert len(diffs) == 2 and "item 1 (NAV_WAYPOINT): z 5 != 6" in diffs[0]
-    lat = a.items[2].x / 1e7
-    assert f"lat {lat:.7f} != {lat + 1e-7:.7f}" in diffs[1]          # degrees, as the file has them
-    other = mission(3)
-    other.items[1].frame = M.MAV_FRAME_GLOBAL_INT
-    assert "frame GLOBAL_RELATIVE_ALT_INT != GLOBAL_INT" in mc.diff_missions(a, other)[0]
-    assert mc.diff_missions(a, mission(2))[0] == "count: file has 3 items, vehicle has 2"
 
 
 # ---------------------------------------------------------------------------- from a .tlog
@@ -340,7 +314,7 @@ def upload_frames(items, final=M.MAV_MISSION_ACCEPTED):
 
 
 def test_a_tlog_gives_the_last_mission_it_saw_complete(tmp_path):
-    flown, refused = mission(3), mission(5)
+    flown, refused = short_mission(3), short_mission(5)
     frames = [vehicle(HEARTBEAT)] + upload_frames(flown.items)
     frames += upload_frames(refused.items[:2], final=M.MAV_MISSION_NO_SPACE)      # never in force
     frames += [vehicle(M.MAVLink_home_position_message(-157939000, -478828000, 1172078, 0, 0, 0,
@@ -349,12 +323,12 @@ def test_a_tlog_gives_the_last_mission_it_saw_complete(tmp_path):
     link = Link.open(str(tmp_path / "flight.tlog"))
     link.wait_heartbeat()
     got = mc.download(link)
-    assert mc.diff_missions(got, flown) == []
+    assert diff_missions(got, flown) == []
     assert got.home == (-15.7939, -47.8828, 1172.078)
 
 
 def test_a_tlog_download_by_another_station_and_a_clear(tmp_path):
-    stored = mission(2)
+    stored = short_mission(2)
     frames = [vehicle(HEARTBEAT), gcs(M.MAVLink_mission_request_list_message(*VEHICLE, 0)),
               vehicle(M.MAVLink_mission_count_message(*GCS, 2, 0))]
     for it in stored.items:
@@ -363,7 +337,7 @@ def test_a_tlog_download_by_another_station_and_a_clear(tmp_path):
     write_tlog(tmp_path / "a.tlog", frames)
     link = Link.open(str(tmp_path / "a.tlog"))
     link.wait_heartbeat()
-    assert mc.diff_missions(mc.download(link), stored) == []
+    assert diff_missions(mc.download(link), stored) == []
 
     frames += [gcs(M.MAVLink_mission_clear_all_message(*VEHICLE, 0)),
                vehicle(M.MAVLink_mission_ack_message(*GCS, M.MAV_MISSION_ACCEPTED, 0))]
@@ -374,7 +348,7 @@ def test_a_tlog_download_by_another_station_and_a_clear(tmp_path):
 
 
 def test_a_tlog_without_a_whole_mission_says_so(tmp_path):
-    write_tlog(tmp_path / "c.tlog", [vehicle(HEARTBEAT)] + upload_frames(mission(3).items)[:-2])
+    write_tlog(tmp_path / "c.tlog", [vehicle(HEARTBEAT)] + upload_frames(short_mission(3).items)[:-2])
     link = Link.open(str(tmp_path / "c.tlog"))
     link.wait_heartbeat()
     with pytest.raises(mc.MissionTransferError, match="no complete mission transfer"):
@@ -393,5 +367,5 @@ def test_upload_returns_what_the_vehicle_says_of_the_mission_after_accepting_it(
             v.reply(M.MAVLink_statustext_message(M.MAV_SEVERITY_CRITICAL,
                                                  b"Mission rejected: first waypoint too far away"))
     v.on = on
-    warnings = mc.upload(FakeLink(v), mission(2))
+    warnings = mc.upload(FakeLink(v), short_mission(2))
     assert warnings == ["Mission rejected: first waypoint too far away"]
