@@ -103,8 +103,9 @@ class Router:
 
     # ------------------------------------------------------------------ bad input
     def count(self, kind: str) -> int:
-        n = self.bad[kind] = self.bad.get(kind, 0) + 1
-        return n
+        """Count one more bad input of `kind` (no STATUSTEXT); how many so far."""
+        self.bad[kind] = self.bad.get(kind, 0) + 1
+        return self.bad[kind]
 
     def count_bad(self, kind: str) -> None:
         """Count bad input of `kind`; the first of each kind is reported by STATUSTEXT."""
