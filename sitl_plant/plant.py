@@ -13,6 +13,10 @@ import math
 from dataclasses import dataclass
 from operator import attrgetter
 
+from quadsitl_common.esc import pulse_us_to_volts
+from quadsitl_common.geodesy import ned_to_geodetic
+from quadsitl_common.rotations import euler_from_quat, quat_from_euler
+
 from . import airframes
 from .battery import LipoPack
 from .environment import ground
@@ -23,22 +27,11 @@ from .integrators import fuse, get_integrator
 from .motor import BenchFitMotor, PropellerData, SquareLawMotor, electrical_power_w, lag_factor
 from .rigid_body import (BodyInputs, RigidBody, rates, rates_calm, rotate_body_to_ned,
                          rotate_ned_to_body, still_air)
-from .sensors.baro import Barometer
-from quadsitl_common.esc import pulse_us_to_volts
-from quadsitl_common.geodesy import ned_to_geodetic
-from quadsitl_common.rotations import euler_from_quat, quat_from_euler
-
-from .sensors.gps import Gps, GpsFix
-from .sensors.imu import ImuAxis3
-from .sensors.mag import Magnetometer, earth_field_ned_gauss
+from .sensors.gps import GpsFix
 from .sensors.noise import NoiseSource
+from .sensors.suite import SensorSuite
 
 DEFAULT_HOME = (-15.7939, -47.8828, 1172.0)   # lat deg, lon deg, alt m AMSL (DESIGN.md)
-
-# HIL_SENSOR.fields_updated bits (MAVLink HIL_SENSOR_UPDATED_FLAGS)
-ACCEL_BITS, GYRO_BITS, MAG_BITS = 0b111, 0b111 << 3, 0b111 << 6
-BARO_BITS = (1 << 9) | (1 << 11) | (1 << 12)   # abs pressure, pressure alt, temperature
-
 
 _voltage_v = attrgetter("voltage_v")
 
@@ -117,8 +110,8 @@ class Plant:
                                          af["sensors"])
         self.body = RigidBody(body["mass_kg"], (body["inertia_xx_kg_m2"], body["inertia_yy_kg_m2"],
                                                 body["inertia_zz_kg_m2"]), body["drag_n_s_m"], self.g)
-        self.rows = get_frame(frame or mot["frame"])
-        self.mixer = Mixer(self.rows, body["arm_m"], body["k_mf_m"])
+        rows = get_frame(frame or mot["frame"])
+        self.mixer = Mixer(rows, body["arm_m"], body["k_mf_m"])
         prop = PropellerData(prop_af["radius_m"], prop_af["ct"], prop_af["cp"],
                              prop_af["rotor_inertia_kg_m2"], density_kg_m3(self.home[2]))
         if mot["model"] == "bench_fit":
@@ -133,7 +126,7 @@ class Plant:
         # rad/s about body z (CW seen from above is +z FRD, 000 eq. 3.26), 1/k_thrust
         d, jr = body["arm_m"], prop.rotor_inertia_kg_m2
         self._motor_coef = [(-row.y_per_arm * d, row.x_per_arm * d, row.spin * body["k_mf_m"],
-                             -row.spin * jr, 1.0 / prop.k_thrust) for row in self.rows]
+                             -row.spin * jr, 1.0 / prop.k_thrust) for row in rows]
         self.lag = lag_factor(self.h_s, mot["time_constant_s"] if motor_lag else 0.0)
         n_packs = 1 if bat["layout"] == "shared" else 4
         self.packs = [LipoPack(int(bat["cells"]), bat["capacity_mah"], bat["internal_resistance_ohm"],
@@ -141,20 +134,8 @@ class Plant:
         self.avionics_a = bat["avionics_current_a"]
         self.wind = wind or Wind()
         self.noise = NoiseSource(seed)
-        on = 1.0 if sensor_noise else 0.0
-        self.gyro = ImuAxis3(on * sens["gyro_noise_rad_s"], on * sens["gyro_bias_walk_rad_s_sqrt_s"], self.noise)
-        self.accel = ImuAxis3(on * sens["accel_noise_m_s2"], on * sens["accel_bias_walk_m_s2_sqrt_s"], self.noise)
-        field_ned = mag_field_ned_gauss or earth_field_ned_gauss(self.home[0], self.home[1])
-        self.mag = Magnetometer(field_ned, on * sens["mag_noise_gauss"], self.noise)
-        self.baro = Barometer(on * sens["baro_noise_pa"], self.noise)
-        self.gps = Gps(sens["gps_rate_hz"], sens["gps_latency_s"], on * sens["gps_horizontal_noise_m"],
-                       on * sens["gps_vertical_noise_m"], on * sens["gps_velocity_noise_m_s"],
-                       self.home, self.noise)
-        self.mag_period_us = round(1e6 / sens["mag_rate_hz"])
-        self.baro_period_us = round(1e6 / sens["baro_rate_hz"])
-        self._next_mag_us = self._next_baro_us = 0
-        self._last_mag = (0.0, 0.0, 0.0)
-        self._last_baro = (0.0, 0.0, 0.0)
+        self.sensors = SensorSuite(sens, self.home, self.noise, 1.0 if sensor_noise else 0.0,
+                                   mag_field_ned_gauss)
 
         init = initial or InitialState()
         self.x = [*init.pos_ned_m, *init.vel_body_m_s, *quat_from_euler(*init.euler_rad), *init.rates_rad_s]
@@ -281,24 +262,13 @@ class Plant:
     def sample(self) -> SensorSample:
         """Measure the current state. Call exactly once per sensor period (it advances noise)."""
         tr = self.truth()
-        dt_s = self.period_s
         time_us = self.time_us
-        accel = self.accel.sample(tr.specific_force_frd_m_s2, dt_s)
-        gyro = self.gyro.sample(tr.rates_frd_rad_s, dt_s)
-        fields = ACCEL_BITS | GYRO_BITS
-        if time_us >= self._next_mag_us:
-            self._next_mag_us += self.mag_period_us
-            self._last_mag = self.mag.sample(tr.q_wxyz)
-            fields |= MAG_BITS
-        if time_us >= self._next_baro_us:
-            self._next_baro_us += self.baro_period_us
-            self._last_baro = self.baro.sample(self.home[2] - tr.pos_ned_m[2])
-            fields |= BARO_BITS
-        t_s = time_us * 1e-6
-        gps = self.gps
-        fix = gps.step(t_s, tr.pos_ned_m, tr.vel_ned_m_s) if t_s + 1e-9 >= gps.next_due_s else None
-        p_hpa, p_alt, temp_c = self._last_baro
-        return SensorSample(time_us, accel, gyro, self._last_mag, p_hpa, p_alt, temp_c,
+        sensors = self.sensors
+        accel, gyro, fields, fix = sensors.sample(time_us, self.period_s, tr.specific_force_frd_m_s2,
+                                                  tr.rates_frd_rad_s, tr.q_wxyz, tr.pos_ned_m,
+                                                  tr.vel_ned_m_s)
+        p_hpa, p_alt, temp_c = sensors.last_baro
+        return SensorSample(time_us, accel, gyro, sensors.last_mag, p_hpa, p_alt, temp_c,
                             fields, fix, tr)
 
     def batteries(self) -> list[BatteryReading]:

@@ -6,7 +6,8 @@ import pytest
 
 from sitl_plant import airframes
 from sitl_plant.environment.atmosphere import pressure_pa
-from sitl_plant.plant import ACCEL_BITS, BARO_BITS, GYRO_BITS, MAG_BITS, Plant
+from sitl_plant.plant import Plant
+from sitl_plant.sensors.suite import ACCEL_BITS, BARO_BITS, GYRO_BITS, MAG_BITS
 
 NO_BIAS = {"sensors.gyro_bias_walk_rad_s_sqrt_s": 0.0, "sensors.accel_bias_walk_m_s2_sqrt_s": 0.0}
 

@@ -19,7 +19,8 @@ from firmware_py.model import DEFAULT_MODEL, VehicleModel
 from quadsitl_common.geodesy import geodetic_to_ned
 from sitl_plant import airframes
 from quadsitl_common.esc import volts_to_pulse_us
-from sitl_plant.plant import BARO_BITS, MAG_BITS, Plant, SensorSample
+from sitl_plant.plant import Plant, SensorSample
+from sitl_plant.sensors.suite import BARO_BITS, MAG_BITS
 
 G = DEFAULT_MODEL.g
 
