@@ -39,13 +39,11 @@ from dataclasses import dataclass, field, replace
 from typing import Callable
 
 from ..hal import Storage, StorageError
-from .boards import BOARDS, board_named
+from .boards import board_named
 
 MAGIC = b"QSIT"
 LAYOUT_VERSION = 2          # 2: mega2560 params 512 -> 320, gains 896 -> 1088 bytes per slot
 LINE_BYTES = 64
-# derived from the board rows, for gcs/services.py until it calls Eeprom.write_time_us
-WRITE_US_PER_BYTE = {name: row.write_us_per_byte for name, row in BOARDS.items()}
 
 _HEADER = struct.Struct("<4sHH16sII")     # magic, version, board code, board name, size, crc
 _SLOT = struct.Struct("<4sIHHI")          # tag, sequence, payload length, reserved, crc
