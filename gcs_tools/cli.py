@@ -20,7 +20,7 @@ import importlib
 import sys
 
 # subcommand modules, in the order `quadsitl --help` lists them; each has register(sub)
-MODULES = ("sitl_cli", "fly", "mission_cli", "planner", "param_cli", "gains", "watch", "record", "inspect", "report", "campaign.cli", "demo")
+MODULES = ("sitl_cli", "fly", "mission_cli", "planner_cli", "param_cli", "gains", "watch", "record", "inspect", "report", "campaign.cli", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:
