@@ -33,8 +33,7 @@ from firmware_py import boot
 from firmware_py.control.design import presets
 from firmware_py.control.design.entry import INPUTS, METHODS, MODELS, GainEntry
 from firmware_py.control.design.table import design_table, stability_margin
-from firmware_py.hal.storage import FileStorage, MemoryStorage, StorageFileMismatch
-from firmware_py.model import VehicleModel
+from firmware_py.hal.storage import FileStorage, StorageFileMismatch
 from firmware_py.storage.boards import BOARDS
 from firmware_py.storage.eeprom import AreaTooSmall, Eeprom
 from firmware_py.storage.gain_file import GAINS_PATH
@@ -44,16 +43,9 @@ from firmware_py.storage.params import ParamStore
 from sitl_plant import airframes
 
 from . import gains_format as fmt
+from .gains_vehicle import VehicleChoiceError, vehicle_for
 from .link import Link, LinkError, add_connection_args
 
-# firmware parameter <- airframe preset value (the parameters boot.vehicle_model reads; same units)
-AIRFRAME_PARAMS: dict[str, tuple] = {
-    "VEH_MASS": ("body", "mass_kg"), "VEH_IXX": ("body", "inertia_xx_kg_m2"),
-    "VEH_IYY": ("body", "inertia_yy_kg_m2"), "VEH_IZZ": ("body", "inertia_zz_kg_m2"),
-    "VEH_ARM": ("body", "arm_m"), "VEH_KMF": ("body", "k_mf_m"),
-    **{f"MOT_C{i + 1}": ("motors", "c_kgf_per_v", i) for i in range(4)},
-    **{f"MOT_V0{i + 1}": ("motors", "v0_kgf", i) for i in range(4)},
-}
 # which method reads which option (anything else given is an error, never silently ignored)
 OPTION_METHODS = {"tau": ("batz-kleinman", "gramian"), "q_diag": ("lqr", "dlqr", "lqi"),
                   "r_diag": ("lqr", "dlqr", "lqi"), "m_diag": ("bar-shalom",),
@@ -70,48 +62,6 @@ class _Fail(Exception):
 
 class _Usage(_Fail):
     """One line for the user, exit 2 (the command line is wrong)."""
-
-
-# --------------------------------------------------------------------------- vehicle models
-def airframe_params(af: dict) -> dict[str, float]:
-    """The VEH_*/MOT_* parameter values of a loaded airframe preset (``airframes.load``)."""
-    out = {}
-    for name, (group, key, *index) in AIRFRAME_PARAMS.items():
-        value = af[group][key]
-        out[name] = float(value[index[0]] if index else value)
-    return out
-
-
-def vehicle_for(name: str) -> tuple[VehicleModel, str]:
-    """(model, what it is) for ``--params``: a seed preset, or an airframe as the firmware sees it."""
-    if name in presets.PRESETS:
-        v = presets.PRESETS[name]
-        return v, f"{name} preset (control/design/presets.py): {_model_note(v)}"
-    if not Path(name).suffix and name not in airframes.available():
-        raise _Usage(f"--params {name!r} is neither a preset ({', '.join(presets.PRESETS)}) nor an airframe "
-                     f"({', '.join(airframes.available())}, or a .json path)")
-    try:
-        af = airframes.load(name)
-    except airframes.AirframeError as exc:
-        raise _Fail(str(exc)) from None
-    params = ParamStore(TABLE, Eeprom(MemoryStorage(BOARDS["pixhawk"].storage_bytes), "pixhawk"))
-    for pname, value in airframe_params(af).items():
-        ok, why = params.set(pname, value)
-        if not ok:
-            raise _Fail(f"airframe {name}: the firmware would refuse it: {why}")
-    v = boot.vehicle_model(params)
-    note = f"airframe {name} as the firmware models it (VEH_*/MOT_* parameters, float32): {_model_note(v)}"
-    if af["motors"]["model"] != "bench_fit":
-        note += f"; the plant's motors are {af['motors']['model']}, the firmware's model is the bench fit"
-    return v, note
-
-
-def _model_note(v: VehicleModel) -> str:
-    def one(values):
-        return f"{values[0]:.6g}" if len(set(values)) == 1 else "(" + ", ".join(f"{x:.6g}" for x in values) + ")"
-    return (f"m = {v.mass_kg:.6g} kg, I = diag({', '.join(f'{x:.6g}' for x in v.inertia_kg_m2)}) kg m^2, "
-            f"d = {v.arm_m:.6g} m, K_MF = {v.k_mf_m:.6g} m, c = {one(v.c_kgf_per_v)} kgf/V, "
-            f"V0 = {one(v.v0_kgf)} kgf, g = {v.g:.6g} m/s^2")
 
 
 # --------------------------------------------------------------------------- design
@@ -138,7 +88,10 @@ def _checked_design_args(args) -> tuple[str, dict]:
 
 
 def run_design(args) -> int:
-    vehicle, note = vehicle_for(args.params)
+    try:
+        vehicle, note = vehicle_for(args.params)
+    except VehicleChoiceError as exc:
+        raise (_Usage if exc.usage else _Fail)(str(exc)) from None
     model, kw = _checked_design_args(args)
     try:
         table = design_table(model, args.method, args.at, vehicle, **kw)

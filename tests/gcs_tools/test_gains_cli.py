@@ -5,19 +5,15 @@ import json
 import numpy as np
 import pytest
 
-from firmware_py import boot
 from firmware_py.control.design.entry import INPUTS
 from firmware_py.control.design.presets import PRESETS
 from firmware_py.control.design.table import design_table
-from firmware_py.hal.storage import FileStorage, MemoryStorage
+from firmware_py.hal.storage import FileStorage
 from firmware_py.storage.boards import BOARDS
 from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.gains import decode_table, encode_table
-from firmware_py.storage.param_table import TABLE
-from firmware_py.storage.params import ParamStore
 from gcs_tools import gains
 from gcs_tools.cli import main
-from sitl_plant import airframes
 
 REQUIRED_TOP = ("model", "method", "params", "entries")
 REQUIRED_ENTRY = ("at", "states", "inputs", "x_eq", "u_eq", "K", "poles")
@@ -129,24 +125,6 @@ def test_margins_of_a_continuous_lqr_loop_have_the_lqr_guarantees():
     assert about == "continuous"
     for m in margins:                                          # Safonov-Athans: GM up inf, PM >= 60 deg
         assert m.gm_up_db is None and abs(m.pm_deg) >= 60.0
-
-
-# --------------------------------------------------------------------------- params
-def test_an_airframe_gives_the_model_the_firmware_builds_from_its_parameters():
-    v, note = gains.vehicle_for("savs")
-    defaults = ParamStore(TABLE, Eeprom(MemoryStorage(BOARDS["pixhawk"].storage_bytes), "pixhawk"))
-    assert v == boot.vehicle_model(defaults)                   # savs is what the firmware's defaults say
-    assert "airframe savs" in note and "g = 9.80665" in note
-    assert set(gains.AIRFRAME_PARAMS) == {p.name for p in TABLE if p.name.startswith(("VEH_", "MOT_C", "MOT_V0"))}
-
-
-def test_an_airframe_file_changes_the_model(tmp_path):
-    raw = json.loads((airframes.PRESET_DIR / "savs.json").read_text())
-    raw["body"]["mass_kg"]["value"] = 0.6
-    path = tmp_path / "heavy.json"
-    path.write_text(json.dumps(raw))
-    v, _ = gains.vehicle_for(str(path))
-    assert v.mass_kg == pytest.approx(0.6, rel=1e-7) and v.hover_volts()[0] > 2.86
 
 
 # --------------------------------------------------------------------------- show / write
