@@ -23,7 +23,7 @@ stored and handed to navigation (``navigator.load_mission``; boot's stored missi
 MISSION_SET_CURRENT becomes ``navigator.set_mission_current``; the mission being flown, its
 current item, the items reached and the state and mode MISSION_CURRENT carries are navigation's
 (``navigator.mission``, navigation/mission.py), read here and never written. Which commands an
-upload may hold is the navigator's table (``navigation.mission.COMMANDS``).
+upload may hold is the navigator's table (``navigation.mission_commands.COMMANDS``).
 """
 from __future__ import annotations
 
@@ -34,7 +34,8 @@ from typing import Callable, Protocol
 from quadsitl_common import mission_items as mi
 from quadsitl_common.mavlink_udp import mavlink
 
-from ..navigation.mission import COMMANDS, POSITION_COMMANDS, Mission
+from ..navigation.mission import Mission
+from ..navigation.mission_commands import COMMANDS, POSITION_COMMANDS
 from ..storage.mission_store import LoadReport, MissionItem, MissionStoreError, wire_scale
 
 __all__ = ["MissionItem", "MissionNavigator", "MissionService", "check_item"]
@@ -48,7 +49,7 @@ CURRENT_PERIOD_US = 1_000_000         # MISSION_CURRENT broadcast, 1 Hz
 REACHED_REPEATS = 10                  # PX4 repeats the last MISSION_ITEM_REACHED 10 times at 1 Hz
 UINT16_MAX = 65535
 
-# what the navigator flies: its table (navigation/mission.py), one list for both
+# what the navigator flies: its table (navigation/mission_commands.py), one list for both
 SUPPORTED_COMMANDS = frozenset(COMMANDS)
 LOCATED_COMMANDS = POSITION_COMMANDS | {mi.CMD_DO_SET_ROI_LOCATION}
 ROI_MODES = {mi.ROI_NONE, mi.ROI_LOCATION}      # DO_SET_ROI param1 (WPNEXT, WPINDEX, TARGET: not here)

@@ -1,10 +1,10 @@
 """Arming, flight modes and the flight state: PX4's commander, and the navigator that composes
 the mission, RTL, landing, camera and failsafe rooms of this folder.
 
-It owns the armed state, the navigation state (NavState), home, and the target the reference
-flies to; it answers commands with a MAV_RESULT-like outcome and a reason, and produces the
-Reference the controller tracks each tick (position, velocity, acceleration, yaw, yaw rate;
-trajectory.py). Two entry points, as PX4 runs its navigator slower than its position controller:
+It owns the armed state, the navigation state (NavState) and home; it answers commands with a
+MAV_RESULT-like outcome and a reason, and says where the reference flies (``ref``,
+reference.py: the Reference the controller tracks each tick). Two entry points, as PX4 runs
+its navigator slower than its position controller:
 ``update(est)`` every tick steps the reference toward the target (smooth at the loop rate);
 ``navigate(est)`` at tens of Hz (the Vehicle: 50 Hz) makes the decisions: take-off done, the
 mission item reached and the next one entered, RTL phases, touchdown, failsafes, and the speed
@@ -15,10 +15,10 @@ next tick.
                  any flying state --> RTL (climb, return, land) --> IDLE (disarmed)
                  any flying state --> LAND --> IDLE (disarmed)
 
-The rooms it composes return decisions and the commander acts on them: ``mission`` (mission.py:
-the stored mission, its executor, the state MISSION_CURRENT reports), ``feasibility.py``,
-``failsafes`` (failsafe.py: actions to take), ``rtl.py`` and ``land.py`` (targets and phase ends),
-``camera`` (camera.py). It never touches a link: the GCS mission service hands it a mission
+The rooms it composes return decisions and the commander acts on them: ``ref`` (reference.py),
+``mission`` (mission.py: the stored mission, its executor, the state MISSION_CURRENT reports),
+``feasibility.py``, ``failsafes`` (failsafe.py: actions to take), ``rtl.py`` and ``land.py``
+(targets and phase ends), ``camera`` (camera.py). It never touches a link: the GCS mission service hands it a mission
 (``load_mission``) and reads ``mission`` back. At the end of a mission the vehicle loiters (PX4),
 unless the last item landed or returned.
 """
@@ -27,9 +27,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
-from typing import Callable, NamedTuple
+from typing import Callable
 
-from quadsitl_common import mission_items as mi
 from quadsitl_common.geodesy import geodetic_to_ned, ned_to_geodetic
 from quadsitl_common.px4_sitl import READY_TEXT
 from quadsitl_common.rotations import wrap_pi
@@ -39,15 +38,12 @@ from .camera import Camera
 from .failsafe import Action, Failsafe, FailsafeMonitor
 from .feasibility import mission_infeasible
 from .land import Landing
-from .mission import MS_ACTIVE, MS_COMPLETE, MS_NOT_STARTED, MS_PAUSED, Mission, finite
+from .mission import MS_NOT_STARTED, Mission
+from .mission_commands import finite
+from .reference import ReferenceGenerator
 from .rtl import ReturnToLaunch
-from .trajectory import PathLimits, PathTracker, YawTracker
 
-YAW_ACC_DEG_S2 = 60.0       # yaw acceleration of the reference
-YAW_ACC_RAD_S2 = math.radians(YAW_ACC_DEG_S2)
 MAX_DT_S = 0.1              # a paused or jumping clock counts as this much time at most
-SPEED_MARGIN = 0.9          # the reference flies at most 0.9 MPC_XY_VEL_MAX: tracking overshoot
-                            # (a few %) keeps the vehicle itself under the limit (seed 000: 4 m/s)
 # MAV_LANDED_STATE
 LANDED_ON_GROUND, LANDED_IN_AIR, LANDED_TAKEOFF, LANDED_LANDING = 1, 2, 3, 4
 
@@ -78,12 +74,6 @@ class CommandResult:
     reason: str = ""
 
 
-class _Limits(NamedTuple):
-    """What the reference flies within, refreshed by navigate (``update`` reads no parameter)."""
-    path: PathLimits
-    yaw_rate_rad_s: float
-
-
 class Commander:
     """Arming, modes and the flight state; composes the navigation rooms.
 
@@ -109,31 +99,25 @@ class Commander:
         self.params = params
         self.attitude_capable = attitude_capable
         self.controller_problem = controller_problem
-        self.attitude_sp: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.notify = notify          # (MAV_SEVERITY, text) -> STATUSTEXT
         self.armed = False
         self.nav = NavState.IDLE
         # the mode chosen on the ground (PX4 keeps it): LOITER, POSCTL or MISSION, shown while IDLE
         self.ground_mode = NavState.LOITER
         self.home_ned: tuple[float, float, float] | None = None
-        self.target_ned = (0.0, 0.0, 0.0)
-        self.yaw_sp = 0.0
-        self.tracker = PathTracker()
-        self.yaw = YawTracker()
         self.est: StateEstimate | None = None
         self.landed = True
         self._ready_said = False
         self._last_us: int | None = None          # estimate time of the last update (tick)
         self._nav_us: int | None = None           # ... and of the last navigate
-        self._cruise_m_s: float | None = None       # DO_CHANGE_SPEED; None: MPC_XY_VEL_MAX
         # the rooms
+        self.ref = ReferenceGenerator(params)
         self.mission = Mission()
         self.camera = Camera()
         self.failsafes = FailsafeMonitor()
         self._rtl = ReturnToLaunch()
         self._land = Landing()
         self.mission.set_state(MS_NOT_STARTED, in_mission=False)
-        self._lim = self._limits()
 
     # ------------------------------------------------------------------ views
     @property
@@ -168,7 +152,7 @@ class Commander:
         """MAV_LANDED_STATE: 1 on ground, 2 in air, 3 taking off, 4 landing."""
         if not self.flying:
             return LANDED_ON_GROUND
-        if self._land.descending(self.tracker.pre_pos):
+        if self._land.descending(self.ref.tracker.pre_pos):
             return LANDED_LANDING           # descending (moving over the spot counts as in air)
         if self.nav is NavState.TAKEOFF or (self.nav is NavState.MISSION and self.mission.taking_off()):
             return LANDED_TAKEOFF
@@ -202,11 +186,7 @@ class Commander:
         self.landed = True
         pos = est.pos_ned_m if est is not None else (0.0, 0.0, 0.0)
         self.home_ned = pos
-        self.target_ned = pos
-        self.yaw_sp = est.euler_rad[2] if est is not None else 0.0
-        self.tracker.reset(pos)
-        self.yaw.reset(self.yaw_sp)
-        self._cruise_m_s = None
+        self.ref.reset(pos, est.euler_rad[2] if est is not None else 0.0)
         self._land.stop()
         self.failsafes.rearm()
         self.notify(6, "Armed")
@@ -246,7 +226,7 @@ class Commander:
         self._leave_mission()
         self._land.stop()
         start = self._lift_off()
-        self.target_ned = (start[0], start[1], self.home_ned[2] - alt)
+        self.ref.fly_to((start[0], start[1], self.home_ned[2] - alt))
         self.nav = NavState.TAKEOFF
         self.notify(6, f"Takeoff to {alt:.1f} m")
         return CommandResult(Outcome.ACCEPTED)
@@ -257,7 +237,7 @@ class Commander:
         if self.nav is NavState.IDLE:
             return CommandResult(Outcome.ACCEPTED, "already landed")
         self._leave_mission()
-        self._start_landing(self._stop_point()[:2])
+        self._start_landing(self.ref.stop_point()[:2])
         self.nav = NavState.LAND
         self.notify(6, "Landing")
         return CommandResult(Outcome.ACCEPTED)
@@ -269,7 +249,7 @@ class Commander:
             return CommandResult(Outcome.ACCEPTED, "on ground")
         self._leave_mission()
         self._land.stop()
-        self.target_ned = self._stop_point()
+        self.ref.fly_to(self.ref.stop_point())
         self.nav = nav
         return CommandResult(Outcome.ACCEPTED)
 
@@ -287,8 +267,8 @@ class Commander:
         if self.nav is not NavState.ALTCTL:
             self._leave_mission()
             self._land.stop()
-            self.target_ned = self._stop_point()
-        self.attitude_sp = (float(roll_rad), float(pitch_rad), math.remainder(float(yaw_rad), 2 * math.pi))
+            self.ref.fly_to(self.ref.stop_point())
+        self.ref.attitude_sp = (float(roll_rad), float(pitch_rad), math.remainder(float(yaw_rad), 2 * math.pi))
         self.nav = NavState.ALTCTL
         return CommandResult(Outcome.ACCEPTED)
 
@@ -302,40 +282,13 @@ class Commander:
 
     def mission_infeasible(self) -> str | None:
         """Why the stored mission must not be flown, or None (feasibility.py)."""
-        return mission_infeasible(self.mission.items, self.est, self.home_ned, self.tracker.pre_pos,
+        return mission_infeasible(self.mission.items, self.est, self.home_ned, self.ref.tracker.pre_pos,
                                   self.params, self.flying)
 
     def mission_start(self, first_seq: int | None = None) -> CommandResult:
-        m = self.mission
-        if not m.items:
-            return CommandResult(Outcome.DENIED, "Mission start denied: no mission")
-        why = self.mission_infeasible()
-        if why:
-            return CommandResult(Outcome.DENIED, why)
-        if not self.armed:
-            return CommandResult(Outcome.DENIED, "Mission start denied: disarmed")
-        if first_seq is not None and finite(first_seq) and first_seq >= 0:
-            if not m.set_current(int(first_seq)):
-                return CommandResult(Outcome.DENIED, f"Mission start denied: no item {int(first_seq)}")
-        elif m.state == MS_COMPLETE:
-            m.restart()
-        if not self.flying:
-            start = self._lift_off()
-            self.nav = NavState.MISSION
-            m.set_state(MS_ACTIVE, in_mission=True)
-            if m.items[m.current].command != mi.CMD_NAV_TAKEOFF:
-                alt = self.params.get("MIS_TAKEOFF_ALT")       # PX4 climbs before the first item
-                m.climb_first()
-                self.target_ned = (start[0], start[1], self.home_ned[2] - alt)
-                self.notify(6, f"Mission: climb to {alt:.1f} m")
-                return CommandResult(Outcome.ACCEPTED)
-        else:
-            self._land.stop()
-            self.nav = NavState.MISSION
-            m.set_state(MS_ACTIVE, in_mission=True)
-        self.notify(6, f"Mission started at item {m.current}")
-        m.enter(m.current, self, self._last_us)
-        return CommandResult(Outcome.ACCEPTED)
+        """MISSION_START: from ``first_seq`` or where the mission stands (mission.py)."""
+        why = self.mission.start(first_seq, self, self._last_us)
+        return CommandResult(Outcome.DENIED, why) if why else CommandResult(Outcome.ACCEPTED)
 
     def set_mode(self, nav: NavState) -> CommandResult:
         """DO_SET_MODE: LOITER, MISSION, RTL, LAND, TAKEOFF or POSCTL."""
@@ -361,39 +314,17 @@ class Commander:
     def set_mission_current(self, seq: int, reset: bool = False) -> CommandResult:
         """DO_SET_MISSION_CURRENT and MISSION_SET_CURRENT; ``reset`` (the command's param2) also
         restarts the DO_JUMP counters. Flying the mission, it goes on from that item at once."""
-        m = self.mission
-        if not finite(seq) or not m.set_current(int(seq)):
+        if not self.mission.select(seq, reset, self, self._last_us):
             return CommandResult(Outcome.DENIED, f"Mission item {seq} not in list")
-        if reset:
-            m.reset_jumps()
-        if self.nav is not NavState.MISSION and m.state == MS_COMPLETE:
-            m.set_state(MS_PAUSED, in_mission=False)        # a new start goes on from this item
-        if self.nav is NavState.MISSION and m.phase != "climb":
-            m.enter(int(seq), self, self._last_us)
         return CommandResult(Outcome.ACCEPTED)
 
     def load_mission(self, items, current_seq: int = 0) -> None:
-        """A new mission, validated by the GCS mission service (or read from the store at boot).
-        PX4 checks it at once and says so; flying a mission, the new one goes on from its current item."""
-        self.mission.load(items, current_seq)
-        why = self.mission_infeasible() if items else None
-        if why:
-            self.notify(2, why)
-        if self.nav is NavState.MISSION:
-            if items and why:
-                self.hold()
-            elif items:
-                self.mission.enter(self.mission.current, self, self._last_us)
-            else:
-                self.hold()
-                self.notify(4, "Mission cleared: holding")
+        """A new mission, validated by the GCS mission service (or read from the store at boot)."""
+        self.mission.load(items, current_seq, self, self._last_us)
 
     def change_speed(self, speed_m_s: float) -> CommandResult:
         """Cruise speed [m/s], at most MPC_XY_VEL_MAX; <= 0 or NaN: back to MPC_XY_VEL_MAX."""
-        if not finite(speed_m_s) or speed_m_s <= 0.0:
-            self._cruise_m_s = None
-        else:
-            self._cruise_m_s = min(speed_m_s, self.params.get("MPC_XY_VEL_MAX"))
+        self.ref.change_speed(speed_m_s)
         return CommandResult(Outcome.ACCEPTED)
 
     def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, yaw_rad: float) -> CommandResult:
@@ -403,22 +334,20 @@ class Commander:
             return CommandResult(Outcome.DENIED, "Reposition denied: not flying")
         if est is None or est.origin is None:
             return CommandResult(Outcome.DENIED, "Reposition denied: no global position")
-        n, e, d = self._stop_point()
+        n, e, d = self.ref.stop_point()
         if finite(lat_deg) and finite(lon_deg):
             n, e, _ = geodetic_to_ned(lat_deg, lon_deg, 0.0, est.origin)
         if finite(alt_amsl_m):
             d = est.origin[2] - alt_amsl_m
         self._leave_mission()
         self._land.stop()
-        self.target_ned = (n, e, d)
-        if finite(yaw_rad):
-            self.yaw_sp = wrap_pi(yaw_rad)
+        self.ref.fly_to((n, e, d), wrap_pi(yaw_rad) if finite(yaw_rad) else None)
         self.nav = NavState.LOITER
         return CommandResult(Outcome.ACCEPTED)
 
     def land_start(self) -> CommandResult:
         """DO_LAND_START: fly the mission from its DO_LAND_START marker (PX4); denied without one."""
-        seq = next((it.seq for it in self.mission.items if it.command == mi.CMD_DO_LAND_START), None)
+        seq = self.mission.land_start_seq()
         if seq is None:
             return CommandResult(Outcome.DENIED, "Land start denied: no DO_LAND_START in the mission")
         if not self.flying:
@@ -460,19 +389,7 @@ class Commander:
         if not self.flying or dt <= 0.0:
             return None
         self.camera.step(est)
-        tracker, lim = self.tracker, self._lim
-        tracker.step(self.target_ned, lim.path, dt)
-        self.yaw.step(self.yaw_sp, lim.yaw_rate_rad_s, YAW_ACC_RAD_S2, dt)
-        if self.nav is NavState.ALTCTL:
-            # the horizontal position is not held: the reference follows the vehicle (and the
-            # yaw reference its heading), so any exit (hold, land, a failsafe) brakes from here
-            tracker.follow_horizontal(est.pos_ned_m, est.vel_ned_m_s)
-            self.target_ned = (est.pos_ned_m[0], est.pos_ned_m[1], self.target_ned[2])
-            self.yaw.reset(est.euler_rad[2])
-            self.yaw_sp = est.euler_rad[2]
-            return Reference(tracker.pos, tracker.vel, tracker.acc, self.attitude_sp[2],
-                             0.0, attitude_rad=self.attitude_sp)
-        return Reference(tracker.pos, tracker.vel, tracker.acc, self.yaw.yaw, self.yaw.rate)
+        return self.ref.step(est, dt, hold_attitude=self.nav is NavState.ALTCTL)
 
     # ------------------------------------------------------------------ at the navigator rate
     def navigate(self, est: StateEstimate) -> None:
@@ -493,22 +410,28 @@ class Commander:
                 self._rtl_step(est)
             if self._land.active and self.flying:
                 self._land_step(est, dt)
-            if self.nav is NavState.TAKEOFF and self.tracker.arrived(self.target_ned):
+            if self.nav is NavState.TAKEOFF and self.ref.tracker.arrived(self.ref.target_ned):
                 # a take-off from POSCTL on the ground ends in POSCTL, else in AUTO.LOITER
                 self.nav = NavState.POSCTL if self.ground_mode is NavState.POSCTL else NavState.LOITER
                 self.notify(6, "Takeoff complete, holding")
         # after the decisions: a parameter change, DO_CHANGE_SPEED or a landing's slower
         # descent is flown from the next tick
-        self._lim = self._limits()
+        self.ref.refresh_limits(self._land.slow(self.home_ned, self.ref.tracker.pre_pos))
 
     # ------------------------------------------------------------------ what the mission asks (mission.MissionVehicle)
-    def fly_to(self, target_ned, yaw_rad: float | None = None) -> None:
-        if yaw_rad is not None:
-            self.yaw_sp = yaw_rad
-        self.target_ned = target_ned
+    @property
+    def in_mission(self) -> bool:
+        return self.nav is NavState.MISSION
 
-    def face(self, yaw_rad: float) -> None:
-        self.yaw_sp = yaw_rad
+    def begin_mission(self):
+        """Into AUTO.MISSION; from the ground, the lift-off point (else None)."""
+        if self.flying:
+            self._land.stop()
+            self.nav = NavState.MISSION
+            return None
+        start = self._lift_off()
+        self.nav = NavState.MISSION
+        return start
 
     def mission_rtl(self) -> None:
         self.nav = NavState.LOITER          # leave MISSION for RTL (PX4 shows AUTO.RTL)
@@ -519,33 +442,18 @@ class Commander:
 
     def mission_finished(self) -> None:
         self.nav = NavState.LOITER
-        self.target_ned = self._stop_point()
+        self.ref.fly_to(self.ref.stop_point())
 
-    # ------------------------------------------------------------------ internals: motion
-    def _limits(self) -> _Limits:
-        p = self.params.get
-        vmax = p("MPC_XY_VEL_MAX") * SPEED_MARGIN
-        cruise = vmax if self._cruise_m_s is None else min(self._cruise_m_s, vmax)
-        down = p("MPC_Z_VEL_MAX_DN")
-        if self._land.slow(self.home_ned, self.tracker.pre_pos):
-            down = p("MPC_LAND_SPEED")
-        return _Limits(PathLimits(cruise, p("MPC_Z_VEL_MAX_UP"), down, p("MPC_ACC_HOR"), vmax),
-                       math.radians(p("MC_YAWRATE_MAX")))
-
-    def _stop_point(self):
-        return self.tracker.stopping_point(self.params.get("MPC_ACC_HOR"))
-
+    # ------------------------------------------------------------------ internals
     def _lift_off(self):
         """From the ground: the reference starts where the vehicle is. Returns that point."""
-        est = self.est
+        est, ref = self.est, self.ref
         if self.nav is NavState.IDLE:
             start = est.pos_ned_m if est is not None else self.home_ned
-            self.tracker.reset(start)
-            self.yaw.reset(est.euler_rad[2] if est is not None else self.yaw_sp)
-            self.yaw_sp = self.yaw.yaw
+            ref.lift_off(start, est.euler_rad[2] if est is not None else ref.yaw_sp)
             self.landed = False
             return start
-        return self.tracker.pre_pos
+        return ref.tracker.pre_pos
 
     def _leave_mission(self) -> None:
         """Any mode change away from MISSION pauses a started mission."""
@@ -556,11 +464,12 @@ class Commander:
 
     # ------------------------------------------------------------------ internals: land, RTL (land.py, rtl.py)
     def _start_landing(self, ne) -> None:
-        self.target_ned = self._land.start(ne, self.tracker.pre_pos, self.home_ned[2])
+        self.ref.fly_to(self._land.start(ne, self.ref.tracker.pre_pos, self.home_ned[2]))
 
     def _land_step(self, est: StateEstimate, dt: float) -> None:
         """The landing target; at touchdown (LANDED_TIME_S on the ground) disarm."""
-        self.target_ned, touched_down = self._land.step(est, self.tracker.pre_pos, self.home_ned[2], dt)
+        target, touched_down = self._land.step(est, self.ref.tracker.pre_pos, self.home_ned[2], dt)
+        self.ref.fly_to(target)
         if not touched_down:
             return
         self.landed = True
@@ -571,15 +480,16 @@ class Commander:
     def _start_rtl(self) -> None:
         est = self.est
         hd = self.home_ned[2]
-        height = hd - (est.pos_ned_m[2] if est is not None else self.tracker.pre_pos[2])
+        height = hd - (est.pos_ned_m[2] if est is not None else self.ref.tracker.pre_pos[2])
         self._land.stop()
-        self.target_ned = self._rtl.start(height, hd, self.params.get("RTL_RETURN_ALT"),
-                                          self.params.get("GF_MAX_VER_DIST"), self._stop_point())
+        self.ref.fly_to(self._rtl.start(height, hd, self.params.get("RTL_RETURN_ALT"),
+                                        self.params.get("GF_MAX_VER_DIST"), self.ref.stop_point()))
         self.nav = NavState.RTL
 
     def _rtl_step(self, est: StateEstimate) -> None:
-        self.target_ned, land_now = self._rtl.step(est, self.tracker, self.target_ned, self.home_ned,
-                                                   self.params.get("NAV_ACC_RAD"))
+        target, land_now = self._rtl.step(est, self.ref.tracker, self.ref.target_ned, self.home_ned,
+                                          self.params.get("NAV_ACC_RAD"))
+        self.ref.fly_to(target)
         if land_now:
             self._start_landing(self.home_ned[:2])
             self.notify(6, "RTL: landing at home")
@@ -596,7 +506,7 @@ class Commander:
         elif action is Action.LAND:
             if self.nav is not NavState.LAND:
                 self._leave_mission()
-                self._start_landing(self._stop_point()[:2])
+                self._start_landing(self.ref.stop_point()[:2])
                 self.nav = NavState.LAND
             self.notify(severity, f"Failsafe: {why}, landing")
         else:

@@ -19,7 +19,8 @@ from quadsitl_common.geodesy import geodetic_to_ned
 
 from ..messages import StateEstimate
 from .failsafe import GF_ACTIONS, Action
-from .mission import POSITION_COMMANDS, finite, item_ned
+from .mission import item_ned
+from .mission_commands import POSITION_COMMANDS, finite
 
 
 def mission_infeasible(items, est: StateEstimate | None, home_ned, pre_pos, params,

@@ -386,10 +386,10 @@ def test_a_waypoint_without_yaw_is_faced_like_px4_does():
     m, cmd, sim = fly_mission(items)
     assert sim.run(200, until=lambda: 0 in m.reached)
     sim.run(3.0)
-    assert math.degrees(cmd.yaw_sp) == pytest.approx(90.0, abs=0.5)        # flying east, facing east
+    assert math.degrees(cmd.ref.yaw_sp) == pytest.approx(90.0, abs=0.5)        # flying east, facing east
     assert sim.run(200, until=lambda: 1 in m.reached)
     sim.run(5.0)                                     # a 90 deg turn at MC_YAWRATE_MAX
-    assert math.degrees(cmd.yaw_sp) == pytest.approx(0.0, abs=0.5)         # then north
+    assert math.degrees(cmd.ref.yaw_sp) == pytest.approx(0.0, abs=0.5)         # then north
     assert math.degrees(sim.yaw) == pytest.approx(0.0, abs=1.0)
 
 
@@ -571,7 +571,7 @@ def test_leaving_attitude_hold_brakes_where_the_vehicle_is_not_where_it_started(
     sim.pos = (start[0] + 50.0, start[1], start[2])        # it drifted 50 m while tilted
     sim.run(0.1)
     assert cmd.hold().outcome is Outcome.ACCEPTED
-    n, e, _ = cmd.target_ned
+    n, e, _ = cmd.ref.target_ned
     assert math.hypot(n - sim.pos[0], e - sim.pos[1]) < 2.0
 
 
@@ -599,9 +599,9 @@ def test_a_command_between_navigator_steps_is_followed_from_the_next_tick():
     while sim.ticks % 8 != 1:                 # just after a navigate: seven ticks until the next
         sim.step()
     assert cmd.land().outcome is Outcome.ACCEPTED
-    assert cmd.target_ned[2] == pytest.approx(0.5)          # over the spot: down, at once
+    assert cmd.ref.target_ned[2] == pytest.approx(0.5)          # over the spot: down, at once
     sim.step()
-    assert cmd.tracker.pre_vel[2] > 0.0                      # the reference heads down on the next tick
+    assert cmd.ref.tracker.pre_vel[2] > 0.0                      # the reference heads down on the next tick
 
 
 def test_touchdown_is_detected_landed_time_after_the_vehicle_settles():
