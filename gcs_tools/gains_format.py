@@ -234,7 +234,7 @@ def entry_design_text(r: EntryReport, index: int) -> list[str]:
             extras.append(f"{key} = diag({', '.join(num(float(v), digits=4) for v in d.info[key])})")
     if extras:
         lines.append("  " + "; ".join(extras))
-    lines.append(f"  K [V per SI unit], u = u_eq - K (x - x_eq):")
+    lines.append("  K [V per SI unit], u = u_eq - K (x - x_eq):")
     lines += matrix_text(e.K, INPUTS, states)
     z = d.info.get("z_poles") if e.method in DISCRETE_METHODS else None
     lines.append("  closed-loop poles" + (" (s = ln(z)/dt)" if z is not None else "") + ":")
