@@ -18,15 +18,12 @@ next tick.
 The rooms it composes return decisions and the commander acts on them: ``ref`` (reference.py),
 ``mission`` (mission.py: the stored mission, its executor, the state MISSION_CURRENT reports),
 ``feasibility.py``, ``failsafes`` (failsafe.py: actions to take), ``rtl.py`` and ``land.py``
-(targets and phase ends), ``camera`` (camera.py). It never touches a link: the GCS mission service hands it a mission
-(``load_mission``) and reads ``mission`` back. At the end of a mission the vehicle loiters (PX4),
-unless the last item landed or returned.
+(targets and phase ends), ``camera`` (camera.py). It never touches a link: the GCS mission
+service hands it a mission (``load_mission``) and reads ``mission`` back.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from enum import Enum
 from typing import Callable
 
 from quadsitl_common.geodesy import geodetic_to_ned, ned_to_geodetic
@@ -40,38 +37,11 @@ from .feasibility import mission_infeasible
 from .land import Landing
 from .mission import MS_NOT_STARTED, Mission
 from .mission_commands import finite
+from .modes import LANDED_IN_AIR, LANDED_LANDING, LANDED_ON_GROUND, LANDED_TAKEOFF, CommandResult, NavState, Outcome
 from .reference import ReferenceGenerator
 from .rtl import ReturnToLaunch
 
 MAX_DT_S = 0.1              # a paused or jumping clock counts as this much time at most
-# MAV_LANDED_STATE
-LANDED_ON_GROUND, LANDED_IN_AIR, LANDED_TAKEOFF, LANDED_LANDING = 1, 2, 3, 4
-
-
-class NavState(Enum):
-    IDLE = "idle"               # on the ground (armed or not)
-    TAKEOFF = "takeoff"         # AUTO.TAKEOFF
-    LOITER = "loiter"           # AUTO.LOITER (PX4 "Hold")
-    HOLD = "loiter"             # alias of LOITER (the first commander's name)
-    MISSION = "mission"         # AUTO.MISSION
-    RTL = "rtl"                 # AUTO.RTL
-    LAND = "land"               # AUTO.LAND
-    POSCTL = "posctl"           # POSCTL: without sticks it holds position, like LOITER
-    ALTCTL = "altctl"           # ALTCTL: a programmed attitude held, altitude held (seed 001 sec. 6.2)
-
-
-class Outcome(Enum):
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    FAILED = 4
-    IN_PROGRESS = 5
-
-
-@dataclass
-class CommandResult:
-    outcome: Outcome
-    reason: str = ""
 
 
 class Commander:
@@ -223,11 +193,8 @@ class Commander:
         alt = self.params.get("MIS_TAKEOFF_ALT") if not finite(altitude_m) else altitude_m
         if not 0.5 <= alt <= 1000.0:
             return CommandResult(Outcome.DENIED, f"Takeoff denied: altitude {alt:g} m outside 0.5..1000 m")
-        self._leave_mission()
-        self._land.stop()
         start = self._lift_off()
-        self.ref.fly_to((start[0], start[1], self.home_ned[2] - alt))
-        self.nav = NavState.TAKEOFF
+        self._switch(NavState.TAKEOFF, (start[0], start[1], self.home_ned[2] - alt))
         self.notify(6, f"Takeoff to {alt:.1f} m")
         return CommandResult(Outcome.ACCEPTED)
 
@@ -236,9 +203,7 @@ class Commander:
             return CommandResult(Outcome.DENIED, "Land denied: disarmed")
         if self.nav is NavState.IDLE:
             return CommandResult(Outcome.ACCEPTED, "already landed")
-        self._leave_mission()
-        self._start_landing(self.ref.stop_point()[:2])
-        self.nav = NavState.LAND
+        self._enter_land()
         self.notify(6, "Landing")
         return CommandResult(Outcome.ACCEPTED)
 
@@ -247,10 +212,7 @@ class Commander:
         if not self.armed or self.nav is NavState.IDLE:
             self.ground_mode = nav                  # PX4 takes the mode on the ground and keeps it
             return CommandResult(Outcome.ACCEPTED, "on ground")
-        self._leave_mission()
-        self._land.stop()
-        self.ref.fly_to(self.ref.stop_point())
-        self.nav = nav
+        self._switch(nav, self.ref.stop_point())
         return CommandResult(Outcome.ACCEPTED)
 
     def attitude_hold(self, roll_rad: float, pitch_rad: float, yaw_rad: float) -> CommandResult:
@@ -265,11 +227,8 @@ class Commander:
         if not self.attitude_capable():
             return CommandResult(Outcome.DENIED, "attitude hold denied: no attitude6 gain entries")
         if self.nav is not NavState.ALTCTL:
-            self._leave_mission()
-            self._land.stop()
-            self.ref.fly_to(self.ref.stop_point())
+            self._switch(NavState.ALTCTL, self.ref.stop_point())
         self.ref.attitude_sp = (float(roll_rad), float(pitch_rad), math.remainder(float(yaw_rad), 2 * math.pi))
-        self.nav = NavState.ALTCTL
         return CommandResult(Outcome.ACCEPTED)
 
     def rtl(self) -> CommandResult:
@@ -339,10 +298,7 @@ class Commander:
             n, e, _ = geodetic_to_ned(lat_deg, lon_deg, 0.0, est.origin)
         if finite(alt_amsl_m):
             d = est.origin[2] - alt_amsl_m
-        self._leave_mission()
-        self._land.stop()
-        self.ref.fly_to((n, e, d), wrap_pi(yaw_rad) if finite(yaw_rad) else None)
-        self.nav = NavState.LOITER
+        self._switch(NavState.LOITER, (n, e, d), wrap_pi(yaw_rad) if finite(yaw_rad) else None)
         return CommandResult(Outcome.ACCEPTED)
 
     def land_start(self) -> CommandResult:
@@ -455,6 +411,19 @@ class Commander:
             return start
         return ref.tracker.pre_pos
 
+    def _switch(self, nav: NavState, target_ned, yaw_rad: float | None = None) -> None:
+        """Into ``nav`` flying to ``target_ned``: a mission pauses, a landing stops."""
+        self._leave_mission()
+        self._land.stop()
+        self.ref.fly_to(target_ned, yaw_rad)
+        self.nav = nav
+
+    def _enter_land(self) -> None:
+        """AUTO.LAND where the reference can stop."""
+        self._leave_mission()
+        self._start_landing(self.ref.stop_point()[:2])
+        self.nav = NavState.LAND
+
     def _leave_mission(self) -> None:
         """Any mode change away from MISSION pauses a started mission."""
         in_mission = self.nav is NavState.MISSION
@@ -505,9 +474,7 @@ class Commander:
             self.notify(severity, f"Failsafe: {why}, holding")
         elif action is Action.LAND:
             if self.nav is not NavState.LAND:
-                self._leave_mission()
-                self._start_landing(self.ref.stop_point()[:2])
-                self.nav = NavState.LAND
+                self._enter_land()
             self.notify(severity, f"Failsafe: {why}, landing")
         else:
             if self.nav not in (NavState.RTL, NavState.LAND):
