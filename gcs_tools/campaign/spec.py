@@ -251,7 +251,8 @@ def _axes(path, table: dict, seed: int) -> list[Axis]:
 
 
 def _mission(path: Path, ref: str):
-    from ..mission_files import MissionFileError, read_mission
+    from ..mission_files import read_mission
+    from ..mission_model import MissionFileError
     mission_path = (path.parent / ref).resolve()
     try:
         m = read_mission(mission_path)

@@ -1,0 +1,186 @@
+"""`quadsitl campaign` end to end: hundreds of real in-process flights on Dask distributed.
+
+The campaign is hover flights over seeds, half of them with seed 000's kind of constant
+disturbance (1.5 m/s^2 in x from t = 2 s) that tilts the vehicle past the 4 deg limit: the
+failing rows are known before anything flies.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gcs_tools.campaign import spec
+from gcs_tools.campaign.flight import fly_row
+from gcs_tools.campaign.report import same_result
+from gcs_tools.campaign.results import flat, read_rows
+from gcs_tools.sitl import free_udp_port
+
+pytestmark = pytest.mark.slow
+
+PUSHED = "2:1.5,0,0"
+HOVER = """
+[campaign]
+name = "{name}"
+duration_s = 10
+commands = "1:arm;1.1:takeoff 1.5;3.5:land"
+[axes]
+seed = {{ from = 1, count = {seeds} }}
+disturbance = ["", "{pushed}"]
+[pass]
+landed = true
+failsafe = false
+max_tilt_deg = 4
+[metrics]
+keep = ["flight_time_s", "energy_wh", "max_tilt_deg", "landing_distance_m", "iadu"]
+"""
+ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+DASK = Path(sys.executable).with_name("dask")
+
+
+def campaign_file(tmp_path: Path, name: str, seeds: int) -> Path:
+    p = tmp_path / f"{name}.toml"
+    p.write_text(HOVER.format(name=name, seeds=seeds, pushed=PUSHED))
+    return p
+
+
+def quadsitl(*args, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "gcs_tools", *map(str, args)], capture_output=True, text=True,
+                          env=ENV, timeout=900, **kw)
+
+
+def start(*args, **kw) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "gcs_tools", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=ENV, start_new_session=True, **kw)
+
+
+def wait_rows(results: Path, at_least: int, proc: subprocess.Popen, timeout_s: float = 300) -> int:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.stdout.read()
+        if results.exists():
+            n = len(read_rows(results))
+            if n >= at_least:
+                return n
+        time.sleep(0.2)
+    raise AssertionError(f"fewer than {at_least} rows in {results} after {timeout_s} s")
+
+
+def deterministic(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k not in ("wall_s", "tlog")} for r in rows]
+
+
+def test_200_runs_on_the_local_cluster_and_the_report_names_the_failures(tmp_path):
+    path = campaign_file(tmp_path, "hover200", seeds=100)
+    results = tmp_path / "hover200.parquet"
+    run = quadsitl("campaign", "run", path, "--results", results, "--workers", 2, "--keep-logs", "none")
+    assert run.returncode == 1, run.stdout + run.stderr          # some runs failed: CI can gate on it
+    assert run.stdout.strip().splitlines()[-1] == "200 runs: 100 passed, 100 failed"
+    assert f"results: {results.resolve()}" in run.stdout
+    assert "200/200 done" in run.stderr                           # the progress line's last state
+    rows = read_rows(results)
+    assert len(rows) == len({r["run_id"] for r in rows}) == 200
+    failed = {r["run_id"] for r in rows if r["outcome"] != "passed"}
+    pushed = {r["run_id"] for r in rows if r["a_disturbance"] == PUSHED}
+    assert failed == pushed
+    assert all("max_tilt_deg" in r["failures"] for r in rows if r["run_id"] in failed)
+    assert all(r["m_flight_time_s"] > 3 and r["m_landing_distance_m"] < 1.0 for r in rows)
+
+    report = quadsitl("campaign", "report", results)
+    assert report.returncode == 1
+    assert "200 runs, 100 passed, 100 failed" in report.stdout
+    section = report.stdout.split("failed runs, worst first")[1].split("metrics")[0]
+    named = {line.split()[0] for line in section.strip().splitlines()[1:]}
+    assert len(named) == 20 and named <= failed                   # the first 20, every one a failing row
+    html = (tmp_path / "hover200-report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 2 and "r0001" in html
+
+    # a row recomputed alone, in this process, equals its stored result
+    c = spec.load(path)
+    stored = next(r for r in rows if r["run_id"] == "r0101")
+    assert same_result(stored, flat(c, fly_row(c, c.row("r0101")))) == []
+
+
+@pytest.fixture(scope="module")
+def killed_worker_results(tmp_path_factory):
+    """A 40-run campaign on the local cluster during which one worker process is killed."""
+    import psutil
+    tmp = tmp_path_factory.mktemp("kill")
+    path = campaign_file(tmp, "hover40", seeds=20)
+    results = tmp / "hover40.parquet"
+    proc = start("campaign", "run", path, "--results", results, "--workers", 2, "--keep-logs", "none")
+    try:
+        wait_rows(results, 6, proc)
+        workers = [p for p in psutil.Process(proc.pid).children(recursive=True)
+                   if "multiprocessing" in " ".join(p.cmdline()) and "resource_tracker" not in " ".join(p.cmdline())]
+        assert workers, "no worker processes found"
+        workers[0].kill()                         # mid-run: each worker always has a flight in hand
+        out, _ = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    return path, results, out, proc.returncode
+
+
+def test_a_killed_worker_loses_no_row_and_duplicates_none(killed_worker_results):
+    path, results, out, code = killed_worker_results
+    assert code == 1, out
+    assert out.strip().splitlines()[-1] == "40 runs: 20 passed, 20 failed"
+    rows = read_rows(results)
+    assert len(rows) == 40 and len({r["run_id"] for r in rows}) == 40
+    import pyarrow.parquet as pq
+    stored = sum(pq.read_table(p).num_rows for p in results.glob("part-*.parquet"))
+    assert stored == 40                            # no row written twice, not even in another part
+
+
+def test_resume_after_the_client_is_killed_runs_only_the_missing_rows(tmp_path):
+    path = campaign_file(tmp_path, "hover40r", seeds=20)
+    results = tmp_path / "r.parquet"
+    proc = start("campaign", "run", path, "--results", results, "--workers", 2, "--keep-logs", "none")
+    try:
+        wait_rows(results, 8, proc)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)        # client and its workers, mid-campaign
+        proc.wait()
+    before = read_rows(results)
+    assert 8 <= len(before) < 40
+    again = quadsitl("campaign", "run", path, "--results", results, "--resume", "--workers", 2)
+    assert (f"resuming: {len(before)} of 40 runs already in {results}, {40 - len(before)} to run"
+            in again.stderr), again.stderr
+    assert again.stdout.strip().splitlines()[-1] == "40 runs: 20 passed, 20 failed"
+    after = read_rows(results)
+    assert len(after) == 40 and len({r["run_id"] for r in after}) == 40
+    kept = {r["run_id"]: r for r in after}
+    assert all(deterministic([kept[r["run_id"]]]) == deterministic([r]) for r in before)
+    # without --resume the results are not overwritten
+    refused = quadsitl("campaign", "run", path, "--results", results)
+    assert refused.returncode == 2 and "pass --resume" in refused.stderr
+
+
+def test_an_external_scheduler_and_worker_give_the_same_results(tmp_path, killed_worker_results):
+    path, embedded, _, _ = killed_worker_results
+    port = free_udp_port()                         # free for TCP too on loopback, in practice
+    sched = subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV, start_new_session=True)
+    worker = subprocess.Popen([DASK, "worker", f"tcp://127.0.0.1:{port}", "--nworkers", "2", "--nthreads", "1",
+                               "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV,
+                              start_new_session=True)
+    try:
+        results = tmp_path / "external.parquet"
+        run = quadsitl("campaign", "run", path, "--results", results, "--scheduler", f"tcp://127.0.0.1:{port}")
+        assert run.returncode == 1, run.stdout + run.stderr
+        assert f"on tcp://127.0.0.1:{port}" in run.stdout
+        assert deterministic(read_rows(results)) == deterministic(read_rows(embedded))
+    finally:
+        for p in (worker, sched):
+            os.killpg(p.pid, signal.SIGTERM)
+        for p in (worker, sched):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
