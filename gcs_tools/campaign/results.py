@@ -25,12 +25,11 @@ class ResultsError(RuntimeError):
 
 
 def have_pyarrow() -> bool:
+    import importlib.util
     try:
-        import pyarrow  # noqa: F401
-        import pyarrow.parquet  # noqa: F401
-    except ImportError:
+        return importlib.util.find_spec("pyarrow.parquet") is not None
+    except ImportError:            # pyarrow itself missing
         return False
-    return True
 
 
 def columns(campaign) -> list[str]:
