@@ -25,6 +25,11 @@ def default_results(campaign) -> Path:
 
 
 def cmd_run(args) -> int:
+    import importlib.util
+    if importlib.util.find_spec("distributed") is None:          # the engine every run goes through
+        print(f"{PROG}: needs Dask distributed: pip install 'quadsitl[campaign]' (dask[distributed], pyarrow)",
+              file=sys.stderr)
+        return 2
     from .runner import run
     try:
         campaign = spec.load(args.file)

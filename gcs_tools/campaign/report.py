@@ -122,7 +122,8 @@ def plots(rows: list[dict]) -> dict[str, str]:
             ax.set_ylabel("pass %", fontsize=8)
         fig.tight_layout()
         out["pass rate per axis value"] = _png(fig)
-    axes = axes_of(rows)
+    # the two axes with the most values (seeds last: a pass rate over noise seeds says little)
+    axes = sorted(axes_of(rows), key=lambda c: (c == "a_seed", -len({r[c] for r in rows})))
     if len(axes) >= 2:
         a, b = axes[0], axes[1]
         xs, ys = sorted({r[a] for r in rows}, key=_num), sorted({r[b] for r in rows}, key=_num)

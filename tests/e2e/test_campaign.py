@@ -39,6 +39,7 @@ max_tilt_deg = 4
 [metrics]
 keep = ["flight_time_s", "energy_wh", "max_tilt_deg", "landing_distance_m", "iadu"]
 """
+ROOT = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
 DASK = Path(sys.executable).with_name("dask")
 
@@ -184,3 +185,15 @@ def test_an_external_scheduler_and_worker_give_the_same_results(tmp_path, killed
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+
+
+def test_the_shipped_smoke_campaign_passes(tmp_path):
+    """examples/campaigns/smoke.toml: the square mission over seeds, wind and mass tolerance."""
+    results = tmp_path / "smoke.parquet"
+    run = quadsitl("campaign", "run", ROOT / "examples" / "campaigns" / "smoke.toml", "--results", results,
+                   "--workers", 2)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert run.stdout.strip().splitlines()[-1] == "20 runs: 20 passed, 0 failed"
+    rows = read_rows(results)
+    assert all(r["m_items_reached"] == 3 and r["m_max_speed_m_s"] <= 4.0 for r in rows)
+    assert quadsitl("campaign", "report", results).returncode == 0
