@@ -15,7 +15,6 @@ class NavState(Enum):
     IDLE = "idle"               # on the ground (armed or not)
     TAKEOFF = "takeoff"         # AUTO.TAKEOFF
     LOITER = "loiter"           # AUTO.LOITER (PX4 "Hold")
-    HOLD = "loiter"             # alias of LOITER (the first commander's name)
     MISSION = "mission"         # AUTO.MISSION
     RTL = "rtl"                 # AUTO.RTL
     LAND = "land"               # AUTO.LAND

@@ -3,9 +3,10 @@ import math
 
 import pytest
 
-from firmware_py.gcs.missions import MAX_TRIES, RETRY_TIMEOUT_US, MissionService
+from firmware_py.gcs.missions import MAX_TRIES, RETRY_TIMEOUT_US, SUPPORTED_COMMANDS, MissionService
 from firmware_py.gcs.services import GcsServices
 from firmware_py.navigation.commander import Commander
+from firmware_py.navigation.mission_commands import COMMANDS, DO_COMMANDS, POSITION_COMMANDS
 from firmware_py.hal.storage import MemoryStorage
 from firmware_py.storage.boards import BOARDS
 from firmware_py.storage.eeprom import Eeprom
@@ -484,3 +485,22 @@ def test_a_corrupt_store_is_reported_and_the_vehicle_starts_without_a_mission():
     rebooted = Vehicle(DatamanStore(storage, capacity=50))
     assert rebooted.missions.mission == ()
     assert "Stored mission corrupt" in rebooted.missions.load_problem
+
+
+def test_the_upload_validator_accepts_exactly_the_commands_the_table_flies():
+    assert SUPPORTED_COMMANDS == set(COMMANDS)
+    assert all(COMMANDS[c][1] is None for c in DO_COMMANDS)                 # a DO_ item is done when started
+    assert POSITION_COMMANDS <= set(COMMANDS) - DO_COMMANDS
+
+
+
+def test_mission_current_carries_navigations_state_and_mode_and_its_reaches():
+    v = Vehicle()
+    v.upload(plan(v))
+    v.nav.mission.set_state(3, in_mission=True)              # what the navigator writes when it flies
+    v.tick(1_000_000)
+    last = current_msgs(v)[-1]
+    assert (last.mission_state, last.mission_mode) == (3, 1)
+    v.nav.mission.reach(0, v.clock.t_us)
+    v.tick()
+    assert [m.seq for m in v.all if m.get_type() == "MISSION_ITEM_REACHED"] == [0]

@@ -6,12 +6,23 @@ import math
 
 from firmware_py.messages import StateEstimate
 from firmware_py.navigation.commander import Commander
+from firmware_py.navigation.modes import Outcome
 from firmware_py.storage.mission_store import MissionItem
 from firmware_py.storage.param_table import TABLE
+from quadsitl_common import mission_items as mi
 
 ORIGIN = (-15.7939, -47.8828, 1172.0)
 DT_US = 2500                      # 400 Hz
 NAV_EVERY = 8                     # navigate() at 50 Hz, after update(), as the Vehicle's task table runs it
+# MAV_CMD numbers, short
+WP, LOITER_UNLIM, LOITER_TIME, RTL, LAND, TAKEOFF = (mi.CMD_NAV_WAYPOINT, mi.CMD_NAV_LOITER_UNLIM,
+                                                     mi.CMD_NAV_LOITER_TIME, mi.CMD_NAV_RETURN_TO_LAUNCH,
+                                                     mi.CMD_NAV_LAND, mi.CMD_NAV_TAKEOFF)
+JUMP, SPEED, CAM_TRIGG_DIST, LAND_START = (mi.CMD_DO_JUMP, mi.CMD_DO_CHANGE_SPEED,
+                                           mi.CMD_DO_SET_CAM_TRIGG_DIST, mi.CMD_DO_LAND_START)
+DELAY, LOITER_TO_ALT, SERVO = mi.CMD_NAV_DELAY, mi.CMD_NAV_LOITER_TO_ALT, mi.CMD_DO_SET_SERVO
+ROI_LOCATION, ROI_NONE = mi.CMD_DO_SET_ROI_LOCATION, mi.CMD_DO_SET_ROI_NONE
+IMAGE_START, IMAGE_STOP = mi.CMD_IMAGE_START_CAPTURE, mi.CMD_IMAGE_STOP_CAPTURE
 
 
 class FakeParams:
@@ -140,3 +151,21 @@ def make(items=None, tau_s=0.0, **params):
     sim.texts = texts
     sim.step()          # one estimate so arming has something to check
     return cmd, sim
+
+
+def inspection(n=5, alt=5.0):
+    """Take-off, then n waypoints 20 m apart zig-zagging 10 m east-west."""
+    return [item(0, TAKEOFF, z=alt)] + [item(i, WP, *ll(20.0 * i, 10.0 * (i % 2)), z=alt + i)
+                                        for i in range(1, n + 1)]
+
+
+def speed(v):
+    return math.sqrt(sum(x * x for x in v))
+
+
+def fly_mission(items, seconds=300.0, tau_s=0.3, **params):
+    """Armed and started on ``items``: (the MissionLog, the Commander, the SimVehicle)."""
+    cmd, sim = make(items, tau_s=tau_s, **params)
+    assert cmd.arm().outcome is Outcome.ACCEPTED
+    assert cmd.mission_start().outcome is Outcome.ACCEPTED
+    return sim.log, cmd, sim

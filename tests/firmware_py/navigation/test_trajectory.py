@@ -82,3 +82,13 @@ def test_yaw_takes_the_short_way_round_within_the_rate_limit():
     assert min(rates) >= -1e-9                          # only increasing: through 180, not through 0
     assert max(rates) <= math.radians(60.0) + 1e-9
     assert all(abs(a) <= math.pi + 1e-9 for a in yaws)
+
+
+def test_a_yaw_half_a_turn_away_is_reached_from_either_side_of_pi():
+    """wrap_pi (quadsitl_common.rotations) gives +pi at exactly pi: the tie turns one way, and
+    the tracker arrives whichever sign the target is written with."""
+    for target in (math.pi, -math.pi):
+        yt = YawTracker(0.0)
+        for _ in range(4000):
+            yt.step(target, math.radians(60.0), math.radians(60.0), 0.0025)
+        assert yt.arrived(target) and abs(abs(yt.yaw) - math.pi) < 1e-3
