@@ -393,9 +393,6 @@ class Commander:
         self.nav = NavState.LOITER          # leave MISSION for RTL (PX4 shows AUTO.RTL)
         self._start_rtl()
 
-    def mission_land(self, ne) -> None:
-        self._start_landing(ne)
-
     def mission_finished(self) -> None:
         self.nav = NavState.LOITER
         self.ref.fly_to(self.ref.stop_point())
@@ -421,7 +418,7 @@ class Commander:
     def _enter_land(self) -> None:
         """AUTO.LAND where the reference can stop."""
         self._leave_mission()
-        self._start_landing(self.ref.stop_point()[:2])
+        self.start_landing(self.ref.stop_point()[:2])
         self.nav = NavState.LAND
 
     def _leave_mission(self) -> None:
@@ -432,7 +429,8 @@ class Commander:
         self.mission.leave(in_mission)
 
     # ------------------------------------------------------------------ internals: land, RTL (land.py, rtl.py)
-    def _start_landing(self, ne) -> None:
+    def start_landing(self, ne) -> None:
+        """Land at ``ne`` (north, east [m]) keeping the mode (LAND, RTL, a mission's NAV_LAND)."""
         self.ref.fly_to(self._land.start(ne, self.ref.tracker.pre_pos, self.home_ned[2]))
 
     def _land_step(self, est: StateEstimate, dt: float) -> None:
@@ -460,24 +458,26 @@ class Commander:
                                           self.params.get("NAV_ACC_RAD"))
         self.ref.fly_to(target)
         if land_now:
-            self._start_landing(self.home_ned[:2])
+            self.start_landing(self.home_ned[:2])
             self.notify(6, "RTL: landing at home")
 
     # ------------------------------------------------------------------ internals: failsafes (failsafe.py)
     def _act(self, failsafe: Failsafe) -> None:
         """Do what the failsafe monitor decided: warn, hold, return or land."""
-        why, action, severity = failsafe.why, failsafe.action, failsafe.severity
+        why, action = failsafe.why, failsafe.action
         if action is Action.WARN:
             self.notify(4, f"Failsafe: {why} (warning only)")
-        elif action is Action.HOLD:
+            return
+        if action is Action.HOLD:
             self.hold()
-            self.notify(severity, f"Failsafe: {why}, holding")
+            doing = "holding"
         elif action is Action.LAND:
             if self.nav is not NavState.LAND:
                 self._enter_land()
-            self.notify(severity, f"Failsafe: {why}, landing")
+            doing = "landing"
         else:
             if self.nav not in (NavState.RTL, NavState.LAND):
                 self._leave_mission()
                 self._start_rtl()
-            self.notify(severity, f"Failsafe: {why}, returning to launch")
+            doing = "returning to launch"
+        self.notify(failsafe.severity, f"Failsafe: {why}, {doing}")

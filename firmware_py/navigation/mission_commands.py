@@ -41,7 +41,7 @@ class ItemVehicle(Protocol):
     def start_capture(self, interval_s: float, count: float) -> object: ...
     def stop_capture(self) -> object: ...
     def mission_rtl(self) -> None: ...                 # leave MISSION for RTL
-    def mission_land(self, ne) -> None: ...            # land at ne, still in MISSION
+    def start_landing(self, ne) -> None: ...           # land at ne, still in MISSION
 
 
 class MissionExecutor(Protocol):
@@ -96,7 +96,7 @@ def _start_takeoff(m: MissionExecutor, v: ItemVehicle, it: MissionItem, now_us) 
 def _start_land(m: MissionExecutor, v: ItemVehicle, it: MissionItem, now_us) -> None:
     n, e, _ = m.position(it, v)
     m.landing()
-    v.mission_land((n, e))
+    v.start_landing((n, e))
 
 
 def _start_delay(m: MissionExecutor, v: ItemVehicle, it: MissionItem, now_us) -> None:

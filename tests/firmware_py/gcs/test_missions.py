@@ -493,7 +493,6 @@ def test_the_upload_validator_accepts_exactly_the_commands_the_table_flies():
     assert POSITION_COMMANDS <= set(COMMANDS) - DO_COMMANDS
 
 
-
 def test_mission_current_carries_navigations_state_and_mode_and_its_reaches():
     v = Vehicle()
     v.upload(plan(v))
