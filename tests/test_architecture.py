@@ -161,6 +161,14 @@ def test_no_import_cycles():
     assert find_cycles(dict(graph)) == []
 
 
+def test_frozen_records_are_told_from_rooms():
+    tree = ast.parse("from dataclasses import dataclass\n@dataclass(frozen=True)\nclass A:\n    x: int\n"
+                     "@dataclass\nclass B:\n    x: int\nclass C:\n    def __init__(self):\n        self.y = 1\n")
+    a, b, c = [n for n in tree.body if isinstance(n, ast.ClassDef)]
+    assert frozen_record(a) and not frozen_record(b) and not frozen_record(c)
+    assert class_attributes(b) == {"x"} and class_attributes(c) == {"y"}
+
+
 def test_the_cycle_check_can_fail():
     assert find_cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
@@ -188,11 +196,19 @@ def class_attributes(cls: ast.ClassDef) -> set[str]:
     return names
 
 
+def frozen_record(cls: ast.ClassDef) -> bool:
+    """A @dataclass(frozen=True): a row of data (a configuration, a message), not a room with state."""
+    return any(isinstance(d, ast.Call) and ast.unparse(d.func).endswith("dataclass")
+               and any(k.arg == "frozen" and ast.unparse(k.value) == "True" for k in d.keywords)
+               for d in cls.decorator_list)
+
+
 def test_no_firmware_class_holds_more_than_25_attributes():
     crowded = []
     for _, path in firmware_files():
         for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ClassDef) and len(attrs := class_attributes(node)) > MAX_CLASS_ATTRIBUTES:
+            if (isinstance(node, ast.ClassDef) and not frozen_record(node)
+                    and len(attrs := class_attributes(node)) > MAX_CLASS_ATTRIBUTES):
                 crowded.append(f"{path.relative_to(ROOT)}: {node.name} has {len(attrs)}")
     assert crowded == []
 
