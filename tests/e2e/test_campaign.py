@@ -79,7 +79,7 @@ def deterministic(rows: list[dict]) -> list[dict]:
 def test_200_runs_on_the_local_cluster_and_the_report_names_the_failures(tmp_path):
     path = campaign_file(tmp_path, "hover200", seeds=100)
     results = tmp_path / "hover200.parquet"
-    run = quadsitl("campaign", "run", path, "--results", results, "--workers", 2, "--keep-logs", "none")
+    run = quadsitl("campaign", "run", path, "--results", results, "--workers", 2)    # --keep-logs failed
     assert run.returncode == 1, run.stdout + run.stderr          # some runs failed: CI can gate on it
     assert run.stdout.strip().splitlines()[-1] == "200 runs: 100 passed, 100 failed"
     assert f"results: {results.resolve()}" in run.stdout
@@ -91,6 +91,9 @@ def test_200_runs_on_the_local_cluster_and_the_report_names_the_failures(tmp_pat
     assert failed == pushed
     assert all("max_tilt_deg" in r["failures"] for r in rows if r["run_id"] in failed)
     assert all(r["m_flight_time_s"] > 3 and r["m_landing_distance_m"] < 1.0 for r in rows)
+    kept = {r["run_id"] for r in rows if r["tlog"]}
+    assert kept == failed and all(Path(r["tlog"]).stat().st_size > 10_000 for r in rows if r["tlog"])
+    assert len(list((tmp_path / "hover200-logs").glob("*.tlog"))) == 100     # the passed runs' logs are gone
 
     report = quadsitl("campaign", "report", results)
     assert report.returncode == 1
