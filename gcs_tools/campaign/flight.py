@@ -78,7 +78,7 @@ def mission_targets(campaign) -> tuple[list[tuple[float, float, float]], float]:
     return targets, radius + REACH_MARGIN_M
 
 
-class _Template:
+class EepromTemplate:
     """The wiped-boot EEPROM image of a board, made once per worker process."""
     _dir: str | None = None
 
@@ -121,7 +121,7 @@ def fly_row(campaign, row: dict, log_dir: str | None = None, keep_logs: str = "n
     text = io.StringIO()
     try:
         eeprom = Path(work) / "eeprom.bin"
-        shutil.copyfile(_Template.path(board), eeprom)
+        shutil.copyfile(EepromTemplate.path(board), eeprom)
         plant_args, fw_args = command_lines(campaign, row)
         plant_args.append(f"--duration={float(campaign.duration_s)!r}")
         fw_args.append(f"--eeprom={eeprom}")
