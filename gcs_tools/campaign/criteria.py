@@ -39,6 +39,7 @@ METRICS = {
     "ise_x": Metric("m^2 s", "Table 5.7 ISE x against the controller's reference"),
     "ise_y": Metric("m^2 s", "Table 5.7 ISE y"),
     "ise_z": Metric("m^2 s", "Table 5.7 ISE z"),
+    "ise_psi": Metric("rad^2 s", "Table 5.7 ISE psi against the reference heading"),
     "max_error_m": Metric("m", "largest distance between the vehicle and its reference in flight"),
 }
 
@@ -165,6 +166,9 @@ def compute(truth: dict, reference: dict, energy_j: float, targets_ned: list, ra
         for ax in ("x", "y", "z"):
             m[f"ise_{ax}"] = mt.ise(ts, e[ax])
         m["max_error_m"] = float(np.max(np.sqrt(e["x"] ** 2 + e["y"] ** 2 + e["z"] ** 2)))
+        if "yaw_rad" in reference:
+            yaw_ref = np.interp(ts, rt, np.unwrap(reference["yaw_rad"]))
+            m["ise_psi"] = mt.ise(ts, np.angle(np.exp(1j * (yaw_ref - truth["yaw_rad"][sl]))))   # wrapped to +-pi
     return m, landed
 
 

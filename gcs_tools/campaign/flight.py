@@ -182,8 +182,9 @@ def _fly(v, campaign) -> tuple[dict, float]:
             continue
         ref = vehicle.reference
         if ref is not None and vehicle.commander.flying:
-            rows.append((plant.time_us * 1e-6, *ref.pos_ned_m))
+            rows.append((plant.time_us * 1e-6, *ref.pos_ned_m, ref.yaw_rad))
         for b in plant.batteries():
             energy_j += b.voltage_v * b.current_a * dt_s
-    data = np.array(rows, dtype=float).reshape(-1, 4)
-    return {"time_s": data[:, 0], "n_m": data[:, 1], "e_m": data[:, 2], "d_m": data[:, 3]}, energy_j
+    data = np.array(rows, dtype=float).reshape(-1, 5)
+    return {"time_s": data[:, 0], "n_m": data[:, 1], "e_m": data[:, 2], "d_m": data[:, 3],
+            "yaw_rad": data[:, 4]}, energy_j

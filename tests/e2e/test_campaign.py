@@ -104,6 +104,11 @@ def test_200_runs_on_the_local_cluster_and_the_report_names_the_failures(tmp_pat
     html = (tmp_path / "hover200-report.html").read_text()
     assert html.count("data:image/png;base64,") >= 2 and "r0001" in html
 
+    # `report --rerun ID` flies the row again with its tlog, and says it equals the stored result
+    rerun = quadsitl("campaign", "report", results, "--rerun", "r0001")
+    assert rerun.returncode == 0 and "equals the stored result" in rerun.stdout, rerun.stdout + rerun.stderr
+    assert (tmp_path / "hover200-rerun" / "r0001.tlog").stat().st_size > 10_000
+
     # a row recomputed alone, in this process, equals its stored result
     c = spec.load(path)
     stored = next(r for r in rows if r["run_id"] == "r0101")
@@ -142,17 +147,24 @@ def test_a_killed_worker_loses_no_row_and_duplicates_none(killed_worker_results)
     assert stored == 40                            # no row written twice, not even in another part
 
 
-def test_resume_after_the_client_is_killed_runs_only_the_missing_rows(tmp_path):
+def test_ctrl_c_then_a_killed_client_then_resume_runs_only_the_missing_rows(tmp_path):
     path = campaign_file(tmp_path, "hover40r", seeds=20)
     results = tmp_path / "r.parquet"
     proc = start("campaign", "run", path, "--results", results, "--workers", 2, "--keep-logs", "none")
+    wait_rows(results, 4, proc)
+    os.kill(proc.pid, signal.SIGINT)               # Ctrl-C: what finished is stored, and said so
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, out
+    interrupted = read_rows(results)
+    assert f"interrupted: {len(interrupted)} of 40 runs stored" in out and 4 <= len(interrupted) < 40
+    proc = start("campaign", "run", path, "--results", results, "--resume", "--workers", 2, "--keep-logs", "none")
     try:
-        wait_rows(results, 8, proc)
+        wait_rows(results, len(interrupted) + 4, proc)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)        # client and its workers, mid-campaign
         proc.wait()
     before = read_rows(results)
-    assert 8 <= len(before) < 40
+    assert len(interrupted) + 4 <= len(before) < 40
     again = quadsitl("campaign", "run", path, "--results", results, "--resume", "--workers", 2)
     assert (f"resuming: {len(before)} of 40 runs already in {results}, {40 - len(before)} to run"
             in again.stderr), again.stderr
