@@ -3,7 +3,8 @@ import math
 
 import pytest
 
-from firmware_py.gcs.missions import MAX_TRIES, RETRY_TIMEOUT_US, SUPPORTED_COMMANDS, MissionService
+from firmware_py.gcs.mission_checks import SUPPORTED_COMMANDS
+from firmware_py.gcs.missions import MAX_TRIES, RETRY_TIMEOUT_US, MissionService
 from firmware_py.gcs.services import GcsServices
 from firmware_py.navigation.commander import Commander
 from firmware_py.navigation.mission_commands import COMMANDS, DO_COMMANDS, POSITION_COMMANDS
