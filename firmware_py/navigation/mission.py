@@ -30,8 +30,7 @@ from quadsitl_common import mission_items as mi
 from quadsitl_common.geodesy import geodetic_to_ned
 
 from ..messages import StateEstimate
-from ..storage.mission_store import MissionItem
-from .mission_commands import COMMANDS, DO_COMMANDS, ItemVehicle, finite
+from .mission_commands import COMMANDS, DO_COMMANDS, ItemVehicle, MissionItem, finite
 
 ALT_ACC_RAD_M = 0.8         # PX4 NAV_MC_ALT_RAD: vertical acceptance of a waypoint
 YAW_ERR_RAD = math.radians(12.0)   # PX4 MIS_YAW_ERR: a waypoint yaw counts as reached within this

@@ -21,10 +21,24 @@ from quadsitl_common import mission_items as mi
 from quadsitl_common.rotations import wrap_pi
 
 from ..messages import StateEstimate
-from ..storage.mission_store import MissionItem
 from .reference import ReferenceGenerator
 
 YAW_TO_WAYPOINT_MIN_M = 1.0 # a waypoint with yaw NaN this far away or more is faced
+
+
+class MissionItem(Protocol):
+    """A stored item as navigation reads it (the storage's and the GCS service's MissionItem)."""
+    seq: int
+    frame: int                         # MAV_FRAME
+    command: int                       # MAV_CMD
+    params: tuple[float, float, float, float]
+    z: float                           # altitude [m] by frame; LOCAL_NED: down [m]
+
+    @property
+    def x(self) -> float: ...          # latitude [deg] (global frames), north [m] (LOCAL_NED)
+
+    @property
+    def y(self) -> float: ...
 
 
 def finite(x) -> bool:
