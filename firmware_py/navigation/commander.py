@@ -1,25 +1,19 @@
-"""Arming, flight modes and the flight state: PX4's commander, and the navigator that composes
-the mission, RTL, landing, camera and failsafe rooms of this folder.
+"""Arming, flight modes and the flight state: PX4's commander, composing the navigation rooms.
 
-It owns the armed state, the navigation state (NavState) and home; it answers commands with a
-MAV_RESULT-like outcome and a reason, and says where the reference flies (``ref``,
-reference.py: the Reference the controller tracks each tick). Two entry points, as PX4 runs
-its navigator slower than its position controller:
-``update(est)`` every tick steps the reference toward the target (smooth at the loop rate);
-``navigate(est)`` at tens of Hz (the Vehicle: 50 Hz) makes the decisions: take-off done, the
-mission item reached and the next one entered, RTL phases, touchdown, failsafes, and the speed
-limits from the parameters. Commands set the target at once; the reference follows it from the
-next tick.
+It owns the armed state, the navigation state (NavState) and home, answers commands with an
+outcome and a reason, and says where the reference flies. ``update(est)`` every tick steps the
+reference toward the target; ``navigate(est)`` at the navigator rate (the Vehicle: 50 Hz) makes
+the decisions: take-off done, mission items, RTL phases, touchdown, failsafes, the limits.
+Commands set the target at once; the reference follows it from the next tick.
 
     IDLE --arm/takeoff--> TAKEOFF --> LOITER <--> MISSION / POSCTL
                  any flying state --> RTL (climb, return, land) --> IDLE (disarmed)
                  any flying state --> LAND --> IDLE (disarmed)
 
-The rooms it composes return decisions and the commander acts on them: ``ref`` (reference.py),
-``mission`` (mission.py: the stored mission, its executor, the state MISSION_CURRENT reports),
-``feasibility.py``, ``failsafes`` (failsafe.py: actions to take), ``rtl.py`` and ``land.py``
-(targets and phase ends), ``camera`` (camera.py). It never touches a link: the GCS mission
-service hands it a mission (``load_mission``) and reads ``mission`` back.
+The rooms return decisions and the commander acts on them: ``ref`` (reference.py), ``mission``
+(mission.py), ``feasibility.py``, ``preflight.py``, ``failsafes`` (failsafe.py), ``rtl.py``,
+``land.py``, ``camera`` (camera.py). It touches no link: the GCS mission service hands it a
+mission (``load_mission``) and reads ``mission`` back.
 """
 from __future__ import annotations
 
@@ -38,6 +32,7 @@ from .land import Landing
 from .mission import MS_NOT_STARTED, Mission
 from .mission_commands import finite
 from .modes import LANDED_IN_AIR, LANDED_LANDING, LANDED_ON_GROUND, LANDED_TAKEOFF, CommandResult, NavState, Outcome
+from .preflight import prearm_failure
 from .reference import ReferenceGenerator
 from .rtl import ReturnToLaunch
 
@@ -130,15 +125,8 @@ class Commander:
 
     # ------------------------------------------------------------------ commands
     def prearm_failure(self) -> str | None:
-        est = self.est
-        if est is None or not est.valid:
-            return "Preflight Fail: estimator not ready (no attitude or position yet)"
-        if est.origin is None:
-            return "Preflight Fail: no GPS fix, home not set"
-        battery = self.failsafes.battery_fraction
-        if 0.0 <= battery < self.params.get("BAT_LOW_THR"):
-            return f"Preflight Fail: battery low ({battery * 100:.0f} %)"
-        return self.controller_problem()
+        """Why arming would fail now (preflight.py), None when it would pass."""
+        return prearm_failure(self.est, self.failsafes.battery_fraction, self.params, self.controller_problem)
 
     def arm(self, force: bool = False) -> CommandResult:
         if self.armed:
@@ -262,13 +250,8 @@ class Commander:
                 self.ground_mode = NavState.MISSION
                 return CommandResult(Outcome.ACCEPTED)
             return self.mission_start()
-        if nav is NavState.RTL:
-            return self.rtl()
-        if nav is NavState.LAND:
-            return self.land()
-        if nav is NavState.TAKEOFF:
-            return self.takeoff(None)
-        return CommandResult(Outcome.DENIED, f"mode {nav.name} cannot be commanded")
+        enter = {NavState.RTL: self.rtl, NavState.LAND: self.land, NavState.TAKEOFF: self.takeoff}.get(nav)
+        return enter() if enter else CommandResult(Outcome.DENIED, f"mode {nav.name} cannot be commanded")
 
     def set_mission_current(self, seq: int, reset: bool = False) -> CommandResult:
         """DO_SET_MISSION_CURRENT and MISSION_SET_CURRENT; ``reset`` (the command's param2) also
@@ -431,13 +414,11 @@ class Commander:
     # ------------------------------------------------------------------ internals: land, RTL (land.py, rtl.py)
     def start_landing(self, ne) -> None:
         """Land at ``ne`` (north, east [m]) keeping the mode (LAND, RTL, a mission's NAV_LAND)."""
-        self.ref.fly_to(self._land.start(ne, self.ref.tracker.pre_pos, self.home_ned[2]))
+        self._land.start(ne, self.ref, self.home_ned[2])
 
     def _land_step(self, est: StateEstimate, dt: float) -> None:
-        """The landing target; at touchdown (LANDED_TIME_S on the ground) disarm."""
-        target, touched_down = self._land.step(est, self.ref.tracker.pre_pos, self.home_ned[2], dt)
-        self.ref.fly_to(target)
-        if not touched_down:
+        """The landing; at touchdown (LANDED_TIME_S on the ground) disarm."""
+        if not self._land.step(est, self.ref, self.home_ned[2], dt):
             return
         self.landed = True
         self.notify(6, "Landing detected")
@@ -445,19 +426,12 @@ class Commander:
         self.disarm()
 
     def _start_rtl(self) -> None:
-        est = self.est
-        hd = self.home_ned[2]
-        height = hd - (est.pos_ned_m[2] if est is not None else self.ref.tracker.pre_pos[2])
         self._land.stop()
-        self.ref.fly_to(self._rtl.start(height, hd, self.params.get("RTL_RETURN_ALT"),
-                                        self.params.get("GF_MAX_VER_DIST"), self.ref.stop_point()))
+        self._rtl.start(self.est, self.ref, self.home_ned, self.params)
         self.nav = NavState.RTL
 
     def _rtl_step(self, est: StateEstimate) -> None:
-        target, land_now = self._rtl.step(est, self.ref.tracker, self.ref.target_ned, self.home_ned,
-                                          self.params.get("NAV_ACC_RAD"))
-        self.ref.fly_to(target)
-        if land_now:
+        if self._rtl.step(est, self.ref, self.home_ned, self.params.get("NAV_ACC_RAD")):
             self.start_landing(self.home_ned[:2])
             self.notify(6, "RTL: landing at home")
 

@@ -1,16 +1,17 @@
 """Landing, PX4's Land block: move over the spot at the present height, descend, detect touchdown.
 
 Used by LAND, by RTL's last phase, by a mission's NAV_LAND and by the critical-battery failsafe.
-Owns the landing's own state (whether one runs, the spot, how long the vehicle has sat still)
-and returns decisions: the target to fly, whether the vehicle has touched down. The commander
-flies the target, and at touchdown disarms and tells the mission; this room never changes a
-mode, the reference or the mission itself.
+Owns the landing's own state (whether one runs, the spot, how long the vehicle has sat still);
+like a PX4 mission block it writes the target it flies (``ref.fly_to``), and it returns whether
+the vehicle has touched down: the commander then disarms and tells the mission. This room never
+changes a mode or the mission.
 """
 from __future__ import annotations
 
 import math
 
 from ..messages import StateEstimate
+from .reference import ReferenceGenerator
 
 LANDED_ALT_M = 0.3          # below this height above home with no vertical speed...
 LANDED_SPEED_M_S = 0.15
@@ -28,12 +29,12 @@ class Landing:
         self.spot_ne = (0.0, 0.0)
         self._landed_for_s = 0.0
 
-    def start(self, ne, pre_pos, home_d: float) -> tuple[float, float, float]:
-        """Begin a landing at ``ne`` (north, east [m]); returns the first target."""
+    def start(self, ne, ref: ReferenceGenerator, home_d: float) -> None:
+        """Begin a landing at ``ne`` (north, east [m]): fly over it."""
         self.active = True
         self._landed_for_s = 0.0
         self.spot_ne = (ne[0], ne[1])
-        return self.target(pre_pos, home_d)[0]
+        ref.fly_to(self.target(ref.tracker.pre_pos, home_d)[0])
 
     def stop(self) -> None:
         self.active = False
@@ -44,15 +45,16 @@ class Landing:
         over = math.hypot(n - pre_pos[0], e - pre_pos[1]) < LAND_ALIGN_M
         return (n, e, home_d + MAX_LAND_REF_BELOW_M if over else pre_pos[2]), over
 
-    def step(self, est: StateEstimate, pre_pos, home_d: float, dt: float):
-        """(target, touched down): touchdown is LANDED_TIME_S low, still and over the spot."""
-        target, over = self.target(pre_pos, home_d)
+    def step(self, est: StateEstimate, ref: ReferenceGenerator, home_d: float, dt: float) -> bool:
+        """Fly the landing; True at touchdown: LANDED_TIME_S low, still and over the spot."""
+        target, over = self.target(ref.tracker.pre_pos, home_d)
+        ref.fly_to(target)
         height = home_d - est.pos_ned_m[2]
         if over and height < LANDED_ALT_M and abs(est.vel_ned_m_s[2]) < LANDED_SPEED_M_S:
             self._landed_for_s += dt
         else:
             self._landed_for_s = 0.0
-        return target, self._landed_for_s >= LANDED_TIME_S
+        return self._landed_for_s >= LANDED_TIME_S
 
     def descending(self, pre_pos) -> bool:
         """Landing and over the spot (moving over it counts as in the air)."""

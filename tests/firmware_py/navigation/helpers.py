@@ -6,7 +6,7 @@ import math
 
 from firmware_py.messages import StateEstimate
 from firmware_py.navigation.commander import Commander
-from firmware_py.navigation.modes import Outcome
+from firmware_py.navigation.modes import NavState, Outcome
 from firmware_py.storage.mission_store import MissionItem
 from firmware_py.storage.param_table import TABLE
 from quadsitl_common import mission_items as mi
@@ -169,3 +169,12 @@ def fly_mission(items, seconds=300.0, tau_s=0.3, **params):
     assert cmd.arm().outcome is Outcome.ACCEPTED
     assert cmd.mission_start().outcome is Outcome.ACCEPTED
     return sim.log, cmd, sim
+
+
+def airborne(alt_m, **params):
+    """Armed, taken off to ``alt_m`` and loitering there: (the Commander, the SimVehicle)."""
+    cmd, sim = make(**params)
+    cmd.arm()
+    cmd.takeoff(alt_m)
+    assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
+    return cmd, sim

@@ -2,8 +2,9 @@
 import math
 
 from firmware_py.navigation.modes import NavState, Outcome
+from firmware_py.navigation.reference import ReferenceGenerator
 from firmware_py.navigation.rtl import RTL_BELOW_FENCE_M, ReturnToLaunch
-from tests.firmware_py.navigation.helpers import inspection, fly_mission
+from tests.firmware_py.navigation.helpers import FakeParams, inspection, fly_mission
 
 
 def test_rtl_climbs_to_the_return_altitude_flies_home_lands_and_disarms():
@@ -19,7 +20,11 @@ def test_rtl_climbs_to_the_return_altitude_flies_home_lands_and_disarms():
 
 
 def test_the_return_altitude_stays_under_a_vertical_geofence_and_never_descends():
+    ref = ReferenceGenerator(FakeParams())
     rtl = ReturnToLaunch()
-    assert rtl.start(3.0, 0.0, 30.0, 10.0, (5.0, 5.0, -3.0)) == (5.0, 5.0, -(10.0 - RTL_BELOW_FENCE_M))
-    assert rtl.start(40.0, 0.0, 30.0, 0.0, (5.0, 5.0, -40.0)) == (5.0, 5.0, -40.0)   # above it: stays
-    assert rtl.phase == "climb"
+    ref.reset((5.0, 5.0, -3.0), 0.0)
+    rtl.start(None, ref, (0.0, 0.0, 0.0), FakeParams(RTL_RETURN_ALT=30.0, GF_MAX_VER_DIST=10.0))
+    assert ref.target_ned == (5.0, 5.0, -(10.0 - RTL_BELOW_FENCE_M)) and rtl.phase == "climb"
+    ref.reset((5.0, 5.0, -40.0), 0.0)
+    rtl.start(None, ref, (0.0, 0.0, 0.0), FakeParams(RTL_RETURN_ALT=30.0))
+    assert ref.target_ned == (5.0, 5.0, -40.0)                     # above it already: stays
