@@ -42,18 +42,10 @@ MAX_DT_S = 0.1              # a paused or jumping clock counts as this much time
 class Commander:
     """Arming, modes and the flight state; composes the navigation rooms.
 
-    Parameters
-    ----------
-    params : Params
-        Read by ``navigate`` and the commands (MPC_*, NAV_ACC_RAD, RTL_RETURN_ALT, COM_DL_LOSS_T,
-        BAT_*, GF_*, ...), never by the per-tick ``update``.
-    notify : callable(severity, text)
-        STATUSTEXT to the ground (MAV_SEVERITY numbers).
-    attitude_capable : callable() -> bool
-        Whether the controller in force can hold a programmed attitude (a gain table with
-        attitude6 entries); attitude hold is refused otherwise.
-    controller_problem : callable() -> str or None
-        Why the controller cannot fly (no gain table), a prearm failure; None when it can.
+    ``params`` are read by ``navigate`` and the commands, never by the per-tick ``update``;
+    ``notify(severity, text)`` is STATUSTEXT to the ground; ``attitude_capable()`` says whether
+    the controller can hold a programmed attitude (attitude6 gain entries), ``controller_problem()``
+    why it cannot fly at all (a prearm failure), None when it can.
     """
 
     MAX_HOLD_TILT_RAD = math.radians(30.0)
@@ -437,21 +429,12 @@ class Commander:
 
     # ------------------------------------------------------------------ internals: failsafes (failsafe.py)
     def _act(self, failsafe: Failsafe) -> None:
-        """Do what the failsafe monitor decided: warn, hold, return or land."""
-        why, action = failsafe.why, failsafe.action
-        if action is Action.WARN:
-            self.notify(4, f"Failsafe: {why} (warning only)")
-            return
-        if action is Action.HOLD:
+        """Do what the failsafe monitor decided (hold, return, land or only warn) and say so."""
+        if failsafe.action is Action.HOLD:
             self.hold()
-            doing = "holding"
-        elif action is Action.LAND:
-            if self.nav is not NavState.LAND:
-                self._enter_land()
-            doing = "landing"
-        else:
-            if self.nav not in (NavState.RTL, NavState.LAND):
-                self._leave_mission()
-                self._start_rtl()
-            doing = "returning to launch"
-        self.notify(failsafe.severity, f"Failsafe: {why}, {doing}")
+        elif failsafe.action is Action.LAND and self.nav is not NavState.LAND:
+            self._enter_land()
+        elif failsafe.action is Action.RTL and self.nav not in (NavState.RTL, NavState.LAND):
+            self._leave_mission()
+            self._start_rtl()
+        self.notify(4 if failsafe.action is Action.WARN else failsafe.severity, failsafe.text)

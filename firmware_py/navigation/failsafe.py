@@ -38,12 +38,22 @@ DLL_ACTIONS = {0: None, 1: Action.HOLD, 2: Action.RTL, 3: Action.LAND}
 GF_ACTIONS = {0: None, 1: Action.WARN, 2: Action.HOLD, 3: Action.RTL}
 
 
+DOING = {Action.HOLD: "holding", Action.RTL: "returning to launch", Action.LAND: "landing"}
+
+
 @dataclass(frozen=True)
 class Failsafe:
-    """One failsafe to act on: why (for the STATUSTEXT), what to do, the MAV_SEVERITY to say it with."""
+    """One failsafe to act on: why, what to do, the MAV_SEVERITY to say it with."""
     why: str
     action: Action
     severity: int = 2
+
+    @property
+    def text(self) -> str:
+        """The STATUSTEXT that announces it."""
+        if self.action is Action.WARN:
+            return f"Failsafe: {self.why} (warning only)"
+        return f"Failsafe: {self.why}, {DOING[self.action]}"
 
 
 class FailsafeMonitor:
