@@ -14,12 +14,9 @@ from __future__ import annotations
 import math
 
 from ..messages import StateEstimate
+from .trajectory import finite
 
 CAPTURE_MIN_INTERVAL_S = 0.1   # a camera takes at most 10 photos/s (and a CAMERA_TRIGGER each)
-
-
-def _finite(x) -> bool:
-    return x is not None and math.isfinite(x)
 
 
 class Camera:
@@ -53,8 +50,8 @@ class Camera:
     def start_capture(self, interval_s: float, count: float, now_us: int) -> str | None:
         """IMAGE_START_CAPTURE: ``count`` photos (0: until stopped) ``interval_s`` apart, the first
         now; one photo when count is 1 or there is no interval. Returns why it is refused, or None."""
-        if not (_finite(interval_s) and (interval_s == 0.0 or interval_s >= CAPTURE_MIN_INTERVAL_S)
-                and _finite(count) and count >= 0):
+        if not (finite(interval_s) and (interval_s == 0.0 or interval_s >= CAPTURE_MIN_INTERVAL_S)
+                and finite(count) and count >= 0):
             return (f"Image capture denied: interval {interval_s} s "
                     f"(0 or >= {CAPTURE_MIN_INTERVAL_S:g}), count {count}")
         if count == 1 or interval_s <= 0.0:
@@ -68,7 +65,12 @@ class Camera:
     def stop_capture(self) -> None:
         self._capture_period_us = None
 
+    def stop(self) -> None:
+        """Disarmed: no trigger distance, no timed capture."""
+        self.set_trigger_distance(0.0)
+        self.stop_capture()
+
     def set_trigger_distance(self, dist_m: float) -> None:
         """0 stops; a positive distance takes the first photo now, like PX4."""
-        self.trigger_dist_m = dist_m if _finite(dist_m) and dist_m > 0.0 else 0.0
+        self.trigger_dist_m = dist_m if finite(dist_m) and dist_m > 0.0 else 0.0
         self._last_photo_ned = None

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-from quadsitl_common.geodesy import geodetic_to_ned, ned_to_geodetic
+from quadsitl_common.geodesy import ned_to_geodetic
 from quadsitl_common.px4_sitl import READY_TEXT
 from quadsitl_common.rotations import wrap_pi
 
@@ -28,15 +28,21 @@ from ..messages import Reference, StateEstimate
 from .camera import Camera
 from .failsafe import Action, Failsafe, FailsafeMonitor
 from .feasibility import mission_infeasible
-from .land import Landing
+from .land import Landing, landed_state
 from .mission import MS_NOT_STARTED, Mission
-from .mission_commands import finite
-from .modes import LANDED_IN_AIR, LANDED_LANDING, LANDED_ON_GROUND, LANDED_TAKEOFF, CommandResult, NavState, Outcome
+from .modes import CommandResult, NavState, Outcome
 from .preflight import prearm_failure
-from .reference import ReferenceGenerator
+from .reference import ReferenceGenerator, attitude_refusal
 from .rtl import ReturnToLaunch
+from .trajectory import finite
 
 MAX_DT_S = 0.1              # a paused or jumping clock counts as this much time at most
+
+
+def clamped_dt_s(last_us: int | None, now_us: int) -> float:
+    """Seconds since ``last_us`` (0 at the first call), within [0, MAX_DT_S]: a paused or
+    jumping clock never yanks the reference."""
+    return 0.0 if last_us is None else min(max((now_us - last_us) * 1e-6, 0.0), MAX_DT_S)
 
 
 class Commander:
@@ -47,8 +53,6 @@ class Commander:
     the controller can hold a programmed attitude (attitude6 gain entries), ``controller_problem()``
     why it cannot fly at all (a prearm failure), None when it can.
     """
-
-    MAX_HOLD_TILT_RAD = math.radians(30.0)
 
     def __init__(self, params, notify: Callable[[int, str], None],
                  attitude_capable: Callable[[], bool] = lambda: False,
@@ -107,13 +111,8 @@ class Commander:
 
     def landed_state(self) -> int:
         """MAV_LANDED_STATE: 1 on ground, 2 in air, 3 taking off, 4 landing."""
-        if not self.flying:
-            return LANDED_ON_GROUND
-        if self._land.descending(self.ref.tracker.pre_pos):
-            return LANDED_LANDING           # descending (moving over the spot counts as in air)
-        if self.nav is NavState.TAKEOFF or (self.nav is NavState.MISSION and self.mission.taking_off()):
-            return LANDED_TAKEOFF
-        return LANDED_IN_AIR
+        taking_off = self.nav is NavState.TAKEOFF or (self.nav is NavState.MISSION and self.mission.taking_off())
+        return landed_state(self.flying, self._land.descending(self.ref.tracker.pre_pos), taking_off)
 
     # ------------------------------------------------------------------ commands
     def prearm_failure(self) -> str | None:
@@ -126,16 +125,13 @@ class Commander:
         if not force:
             why = self.prearm_failure()
             if why is None and self.ground_mode is NavState.MISSION:   # PX4: the mode must be able to run
-                why = "Arming denied: no mission" if not self.mission.items else self.mission_infeasible()
+                why = self._mission_refusal("Arming denied: no mission")
             if why:
                 self.notify(3, why)
                 return CommandResult(Outcome.DENIED, why)
         est = self.est
-        self.armed = True
-        self.nav = NavState.IDLE
-        self.landed = True
-        pos = est.pos_ned_m if est is not None else (0.0, 0.0, 0.0)
-        self.home_ned = pos
+        self.armed, self.nav, self.landed = True, NavState.IDLE, True
+        self.home_ned = pos = est.pos_ned_m if est is not None else (0.0, 0.0, 0.0)
         self.ref.reset(pos, est.euler_rad[2] if est is not None else 0.0)
         self._land.stop()
         self.failsafes.rearm()
@@ -156,12 +152,9 @@ class Commander:
             return CommandResult(Outcome.DENIED, why)
         self._leave_mission()
         self.ground_mode = NavState.POSCTL if self.nav is NavState.POSCTL else NavState.LOITER
-        self.set_trigger_distance(0.0)
-        self.stop_capture()
+        self.camera.stop()
         self.mission.roi_ned = None
-        self.armed = False
-        self.nav = NavState.IDLE
-        self.landed = True
+        self.armed, self.nav, self.landed = False, NavState.IDLE, True
         self._land.stop()
         self.notify(6, "Disarmed")
         return CommandResult(Outcome.ACCEPTED)
@@ -198,14 +191,10 @@ class Commander:
     def attitude_hold(self, roll_rad: float, pitch_rad: float, yaw_rad: float) -> CommandResult:
         """Hold a programmed attitude at the present altitude (seed 001 sec. 6.2, "referencias
         programaveis" of the attitude): the horizontal position is not held, as in PX4's ALTCTL."""
-        if not self.flying:
-            return CommandResult(Outcome.DENIED, "attitude hold denied: not flying")
-        if not all(finite(v) for v in (roll_rad, pitch_rad, yaw_rad)):
-            return CommandResult(Outcome.DENIED, "attitude hold denied: angles must be finite")
-        if max(abs(roll_rad), abs(pitch_rad)) > self.MAX_HOLD_TILT_RAD:
-            return CommandResult(Outcome.DENIED, "attitude hold denied: tilt above 30 deg")
-        if not self.attitude_capable():
-            return CommandResult(Outcome.DENIED, "attitude hold denied: no attitude6 gain entries")
+        why = "not flying" if not self.flying else attitude_refusal(roll_rad, pitch_rad, yaw_rad) or \
+            (None if self.attitude_capable() else "no attitude6 gain entries")
+        if why:
+            return CommandResult(Outcome.DENIED, f"attitude hold denied: {why}")
         if self.nav is not NavState.ALTCTL:
             self._switch(NavState.ALTCTL, self.ref.stop_point())
         self.ref.attitude_sp = (float(roll_rad), float(pitch_rad), math.remainder(float(yaw_rad), 2 * math.pi))
@@ -224,6 +213,9 @@ class Commander:
         return mission_infeasible(self.mission.items, self.est, self.home_ned, self.ref.tracker.pre_pos,
                                   self.params, self.flying)
 
+    def _mission_refusal(self, no_mission: str) -> str | None:
+        return no_mission if not self.mission.items else self.mission_infeasible()
+
     def mission_start(self, first_seq: int | None = None) -> CommandResult:
         """MISSION_START: from ``first_seq`` or where the mission stands (mission.py)."""
         why = self.mission.start(first_seq, self, self._last_us)
@@ -233,14 +225,14 @@ class Commander:
         """DO_SET_MODE: LOITER, MISSION, RTL, LAND, TAKEOFF or POSCTL."""
         if nav is NavState.LOITER or nav is NavState.POSCTL:
             return self.hold(nav)
+        if nav is NavState.MISSION and not self.armed:      # PX4: AUTO.MISSION on the ground, flown at arming
+            why = self._mission_refusal("Mission mode denied: no mission")
+            if why:
+                self.notify(4, why)
+                return CommandResult(Outcome.DENIED, why)
+            self.ground_mode = NavState.MISSION
+            return CommandResult(Outcome.ACCEPTED)
         if nav is NavState.MISSION:
-            if not self.armed:                      # PX4: AUTO.MISSION on the ground, flown at arming
-                why = "Mission mode denied: no mission" if not self.mission.items else self.mission_infeasible()
-                if why:
-                    self.notify(4, why)
-                    return CommandResult(Outcome.DENIED, why)
-                self.ground_mode = NavState.MISSION
-                return CommandResult(Outcome.ACCEPTED)
             return self.mission_start()
         enter = {NavState.RTL: self.rtl, NavState.LAND: self.land, NavState.TAKEOFF: self.takeoff}.get(nav)
         return enter() if enter else CommandResult(Outcome.DENIED, f"mode {nav.name} cannot be commanded")
@@ -268,12 +260,8 @@ class Commander:
             return CommandResult(Outcome.DENIED, "Reposition denied: not flying")
         if est is None or est.origin is None:
             return CommandResult(Outcome.DENIED, "Reposition denied: no global position")
-        n, e, d = self.ref.stop_point()
-        if finite(lat_deg) and finite(lon_deg):
-            n, e, _ = geodetic_to_ned(lat_deg, lon_deg, 0.0, est.origin)
-        if finite(alt_amsl_m):
-            d = est.origin[2] - alt_amsl_m
-        self._switch(NavState.LOITER, (n, e, d), wrap_pi(yaw_rad) if finite(yaw_rad) else None)
+        target = self.ref.point_at(lat_deg, lon_deg, alt_amsl_m, est.origin)
+        self._switch(NavState.LOITER, target, wrap_pi(yaw_rad) if finite(yaw_rad) else None)
         return CommandResult(Outcome.ACCEPTED)
 
     def land_start(self) -> CommandResult:
@@ -299,7 +287,6 @@ class Commander:
         """DO_SET_CAM_TRIGG_DIST: 0 stops; a positive distance takes the first photo now, like PX4."""
         self.camera.set_trigger_distance(dist_m)
 
-    # ------------------------------------------------------------------ inputs
     def gcs_heartbeat(self, now_us: int) -> None:
         """A GCS HEARTBEAT arrived (firmware clock)."""
         if self.failsafes.heartbeat(now_us, self.params.get("COM_DL_LOSS_T")):
@@ -309,26 +296,20 @@ class Commander:
         """State of charge 0..1 of the emptiest pack; negative if unknown."""
         self.failsafes.battery(remaining_fraction)
 
-    # ------------------------------------------------------------------ every tick
+    # ------------------------------------------------------------------ every tick, at the navigator rate
     def update(self, est: StateEstimate) -> Reference | None:
         """The Reference to track this tick, or None (motors idle): the reference steps toward
         the target every tick, so it stays smooth whatever rate the target changes at."""
-        dt = 0.0 if self._last_us is None else (est.time_us - self._last_us) * 1e-6
-        dt = min(max(dt, 0.0), MAX_DT_S)      # a paused or jumping clock never yanks the reference
-        self._last_us = est.time_us
-        self.est = est
+        dt, self._last_us, self.est = clamped_dt_s(self._last_us, est.time_us), est.time_us, est
         if not self.flying or dt <= 0.0:
             return None
         self.camera.step(est)
         return self.ref.step(est, dt, hold_attitude=self.nav is NavState.ALTCTL)
 
-    # ------------------------------------------------------------------ at the navigator rate
     def navigate(self, est: StateEstimate) -> None:
         """Advance the navigation state: the prearm "Ready" text, take-off done, mission items,
         RTL phases, touchdown and the failsafes; then the limits ``update`` flies within."""
-        dt = 0.0 if self._nav_us is None else min(max((est.time_us - self._nav_us) * 1e-6, 0.0), MAX_DT_S)
-        self._nav_us = est.time_us
-        self.est = est
+        dt, self._nav_us, self.est = clamped_dt_s(self._nav_us, est.time_us), est.time_us, est
         if not self._ready_said and not self.armed and self.prearm_failure() is None:
             self._ready_said = True
             self.notify(6, READY_TEXT)      # PX4 says so once; launchers wait for it
@@ -356,11 +337,9 @@ class Commander:
 
     def begin_mission(self):
         """Into AUTO.MISSION; from the ground, the lift-off point (else None)."""
-        if self.flying:
+        start = None if self.flying else self._lift_off()
+        if start is None:
             self._land.stop()
-            self.nav = NavState.MISSION
-            return None
-        start = self._lift_off()
         self.nav = NavState.MISSION
         return start
 
@@ -368,11 +347,7 @@ class Commander:
         self.nav = NavState.LOITER          # leave MISSION for RTL (PX4 shows AUTO.RTL)
         self._start_rtl()
 
-    def mission_finished(self) -> None:
-        self.nav = NavState.LOITER
-        self.ref.fly_to(self.ref.stop_point())
-
-    # ------------------------------------------------------------------ internals
+    # ------------------------------------------------------------------ internals: mode switches, landing, RTL, failsafes
     def _lift_off(self):
         """From the ground: the reference starts where the vehicle is. Returns that point."""
         est, ref = self.est, self.ref
@@ -403,7 +378,6 @@ class Commander:
             self.nav = NavState.LOITER
         self.mission.leave(in_mission)
 
-    # ------------------------------------------------------------------ internals: land, RTL (land.py, rtl.py)
     def start_landing(self, ne) -> None:
         """Land at ``ne`` (north, east [m]) keeping the mode (LAND, RTL, a mission's NAV_LAND)."""
         self._land.start(ne, self.ref, self.home_ned[2])
@@ -427,7 +401,6 @@ class Commander:
             self.start_landing(self.home_ned[:2])
             self.notify(6, "RTL: landing at home")
 
-    # ------------------------------------------------------------------ internals: failsafes (failsafe.py)
     def _act(self, failsafe: Failsafe) -> None:
         """Do what the failsafe monitor decided (hold, return, land or only warn) and say so."""
         if failsafe.action is Action.HOLD:

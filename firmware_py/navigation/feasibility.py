@@ -20,7 +20,8 @@ from quadsitl_common.geodesy import geodetic_to_ned
 from ..messages import StateEstimate
 from .failsafe import GF_ACTIONS, Action
 from .mission import item_ned
-from .mission_commands import POSITION_COMMANDS, finite
+from .mission_commands import POSITION_COMMANDS
+from .trajectory import finite
 
 
 def mission_infeasible(items, est: StateEstimate | None, home_ned, pre_pos, params,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from ..messages import StateEstimate
+from .modes import LANDED_IN_AIR, LANDED_LANDING, LANDED_ON_GROUND, LANDED_TAKEOFF
 from .reference import ReferenceGenerator
 
 LANDED_ALT_M = 0.3          # below this height above home with no vertical speed...
@@ -19,6 +20,15 @@ LANDED_TIME_S = 1.0         # ...for this long: touchdown
 MAX_LAND_REF_BELOW_M = 0.5  # the land reference stops this far below home (no windup)
 LAND_SLOW_ALT_M = 3.0       # above this the descent uses MPC_Z_VEL_MAX_DN, below MPC_LAND_SPEED
 LAND_ALIGN_M = 0.5          # a landing descends once the reference is this close above the spot
+
+
+def landed_state(flying: bool, descending: bool, taking_off: bool) -> int:
+    """MAV_LANDED_STATE: on ground, landing (descending over the spot), taking off, in air."""
+    if not flying:
+        return LANDED_ON_GROUND
+    if descending:
+        return LANDED_LANDING           # moving over the spot still counts as in air
+    return LANDED_TAKEOFF if taking_off else LANDED_IN_AIR
 
 
 class Landing:

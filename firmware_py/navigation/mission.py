@@ -30,7 +30,8 @@ from quadsitl_common import mission_items as mi
 from quadsitl_common.geodesy import geodetic_to_ned
 
 from ..messages import StateEstimate
-from .mission_commands import COMMANDS, DO_COMMANDS, ItemVehicle, MissionItem, finite
+from .mission_commands import COMMANDS, DO_COMMANDS, ItemVehicle, MissionItem
+from .trajectory import finite
 
 ALT_ACC_RAD_M = 0.8         # PX4 NAV_MC_ALT_RAD: vertical acceptance of a waypoint
 YAW_ERR_RAD = math.radians(12.0)   # PX4 MIS_YAW_ERR: a waypoint yaw counts as reached within this
@@ -69,8 +70,7 @@ class MissionVehicle(ItemVehicle, Protocol):
 
     def mission_infeasible(self) -> str | None: ...
     def begin_mission(self): ...                      # into MISSION; from the ground: the lift-off point
-    def hold(self) -> object: ...
-    def mission_finished(self) -> None: ...           # loiter where the reference can stop
+    def hold(self) -> object: ...                     # AUTO.LOITER where the reference can stop
 
 
 class Mission:
@@ -205,7 +205,7 @@ class Mission:
     def _finish(self, v: MissionVehicle) -> None:
         """Past the last item: complete, loitering (PX4)."""
         self._end()
-        v.mission_finished()
+        v.hold()                                          # AUTO.LOITER where the reference can stop
         self.set_state(MS_COMPLETE, in_mission=False)
         v.notify(6, "Mission finished, loitering")
 

@@ -22,6 +22,7 @@ from quadsitl_common.rotations import wrap_pi
 
 from ..messages import StateEstimate
 from .reference import ReferenceGenerator
+from .trajectory import finite
 
 YAW_TO_WAYPOINT_MIN_M = 1.0 # a waypoint with yaw NaN this far away or more is faced
 
@@ -39,10 +40,6 @@ class MissionItem(Protocol):
 
     @property
     def y(self) -> float: ...
-
-
-def finite(x) -> bool:
-    return x is not None and math.isfinite(x)
 
 
 class ItemVehicle(Protocol):

@@ -11,13 +11,25 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from quadsitl_common.geodesy import geodetic_to_ned
+
 from ..messages import Reference, StateEstimate
-from .trajectory import PathLimits, PathTracker, YawTracker
+from .trajectory import PathLimits, PathTracker, YawTracker, finite
 
 YAW_ACC_DEG_S2 = 60.0       # yaw acceleration of the reference
 YAW_ACC_RAD_S2 = math.radians(YAW_ACC_DEG_S2)
+MAX_HOLD_TILT_RAD = math.radians(30.0)   # a programmed attitude tilts at most this much
 SPEED_MARGIN = 0.9          # the reference flies at most 0.9 MPC_XY_VEL_MAX: tracking overshoot
                             # (a few %) keeps the vehicle itself under the limit (seed 000: 4 m/s)
+
+
+def attitude_refusal(roll_rad: float, pitch_rad: float, yaw_rad: float) -> str | None:
+    """Why a programmed attitude (ALTCTL) cannot be held, or None."""
+    if not all(finite(v) for v in (roll_rad, pitch_rad, yaw_rad)):
+        return "angles must be finite"
+    if max(abs(roll_rad), abs(pitch_rad)) > MAX_HOLD_TILT_RAD:
+        return "tilt above 30 deg"
+    return None
 
 
 class Limits(NamedTuple):
@@ -63,13 +75,22 @@ class ReferenceGenerator:
         self.yaw.reset(yaw_rad)
         self.yaw_sp = self.yaw.yaw
 
+    def point_at(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, origin):
+        """A geodetic point in NED (``origin``: the estimate's); NaN fields keep the stop point's."""
+        n, e, d = self.stop_point()
+        if finite(lat_deg) and finite(lon_deg):
+            n, e, _ = geodetic_to_ned(lat_deg, lon_deg, 0.0, origin)
+        if finite(alt_amsl_m):
+            d = origin[2] - alt_amsl_m
+        return (n, e, d)
+
     def stop_point(self):
         """Where the reference can stop at MPC_ACC_HOR (a hold target)."""
         return self.tracker.stopping_point(self.params.get("MPC_ACC_HOR"))
 
     def change_speed(self, speed_m_s: float) -> None:
         """Cruise speed [m/s], at most MPC_XY_VEL_MAX; <= 0 or NaN: back to MPC_XY_VEL_MAX."""
-        if speed_m_s is None or not math.isfinite(speed_m_s) or speed_m_s <= 0.0:
+        if not finite(speed_m_s) or speed_m_s <= 0.0:
             self._cruise_m_s = None
         else:
             self._cruise_m_s = min(speed_m_s, self.params.get("MPC_XY_VEL_MAX"))

@@ -29,6 +29,11 @@ from quadsitl_common.rotations import wrap_pi
 # The filter lags by 2 / w; "arrived" means the output is at the target and at rest.
 # ---------------------------------------------------------------------------------------------
 
+def finite(x) -> bool:
+    """A number that is neither None, NaN nor infinite (MAVLink sends NaN for "not set")."""
+    return x is not None and math.isfinite(x)
+
+
 SMOOTH_W_RAD_S = 4.0        # filter bandwidth: lag 0.5 s, jerk <= 1.5 a
 SNAP_DIST_M = 1e-3          # the pre-reference snaps onto its target within this...
 SNAP_SPEED_M_S = 0.1        # ...and below this speed
