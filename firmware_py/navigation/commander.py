@@ -34,25 +34,12 @@ from .modes import CommandResult, NavState, Outcome
 from .preflight import prearm_failure
 from .reference import ReferenceGenerator, attitude_refusal
 from .rtl import ReturnToLaunch
-from .trajectory import finite
-
-MAX_DT_S = 0.1              # a paused or jumping clock counts as this much time at most
-
-
-def clamped_dt_s(last_us: int | None, now_us: int) -> float:
-    """Seconds since ``last_us`` (0 at the first call), within [0, MAX_DT_S]: a paused or
-    jumping clock never yanks the reference."""
-    return 0.0 if last_us is None else min(max((now_us - last_us) * 1e-6, 0.0), MAX_DT_S)
-
+from .trajectory import clamped_dt_s, finite
 
 class Commander:
-    """Arming, modes and the flight state; composes the navigation rooms.
-
-    ``params`` are read by ``navigate`` and the commands, never by the per-tick ``update``;
-    ``notify(severity, text)`` is STATUSTEXT to the ground; ``attitude_capable()`` says whether
-    the controller can hold a programmed attitude (attitude6 gain entries), ``controller_problem()``
-    why it cannot fly at all (a prearm failure), None when it can.
-    """
+    """Arming, modes and the flight state. ``params``: read by ``navigate`` and the commands, never
+    by ``update``; ``notify(severity, text)``: STATUSTEXT; ``attitude_capable()``: the controller can
+    hold a programmed attitude; ``controller_problem()``: why it cannot fly (prearm), or None."""
 
     def __init__(self, params, notify: Callable[[int, str], None],
                  attitude_capable: Callable[[], bool] = lambda: False,
@@ -232,14 +219,12 @@ class Commander:
                 return CommandResult(Outcome.DENIED, why)
             self.ground_mode = NavState.MISSION
             return CommandResult(Outcome.ACCEPTED)
-        if nav is NavState.MISSION:
-            return self.mission_start()
-        enter = {NavState.RTL: self.rtl, NavState.LAND: self.land, NavState.TAKEOFF: self.takeoff}.get(nav)
+        enter = {NavState.MISSION: self.mission_start, NavState.RTL: self.rtl, NavState.LAND: self.land,
+                 NavState.TAKEOFF: self.takeoff}.get(nav)
         return enter() if enter else CommandResult(Outcome.DENIED, f"mode {nav.name} cannot be commanded")
 
     def set_mission_current(self, seq: int, reset: bool = False) -> CommandResult:
-        """DO_SET_MISSION_CURRENT and MISSION_SET_CURRENT; ``reset`` (the command's param2) also
-        restarts the DO_JUMP counters. Flying the mission, it goes on from that item at once."""
+        """DO_SET_MISSION_CURRENT / MISSION_SET_CURRENT; ``reset``: the DO_JUMP counters too (mission.py)."""
         if not self.mission.select(seq, reset, self, self._last_us):
             return CommandResult(Outcome.DENIED, f"Mission item {seq} not in list")
         return CommandResult(Outcome.ACCEPTED)
@@ -298,8 +283,7 @@ class Commander:
 
     # ------------------------------------------------------------------ every tick, at the navigator rate
     def update(self, est: StateEstimate) -> Reference | None:
-        """The Reference to track this tick, or None (motors idle): the reference steps toward
-        the target every tick, so it stays smooth whatever rate the target changes at."""
+        """This tick's Reference, a step toward the target (smooth whatever rate it changes at); None: idle."""
         dt, self._last_us, self.est = clamped_dt_s(self._last_us, est.time_us), est.time_us, est
         if not self.flying or dt <= 0.0:
             return None
@@ -307,8 +291,7 @@ class Commander:
         return self.ref.step(est, dt, hold_attitude=self.nav is NavState.ALTCTL)
 
     def navigate(self, est: StateEstimate) -> None:
-        """Advance the navigation state: the prearm "Ready" text, take-off done, mission items,
-        RTL phases, touchdown and the failsafes; then the limits ``update`` flies within."""
+        """The decisions: "Ready", failsafes, mission items, RTL, touchdown, take-off done; the limits."""
         dt, self._nav_us, self.est = clamped_dt_s(self._nav_us, est.time_us), est.time_us, est
         if not self._ready_said and not self.armed and self.prearm_failure() is None:
             self._ready_said = True

@@ -34,6 +34,15 @@ def finite(x) -> bool:
     return x is not None and math.isfinite(x)
 
 
+MAX_DT_S = 0.1              # a paused or jumping clock counts as this much time at most
+
+
+def clamped_dt_s(last_us: int | None, now_us: int) -> float:
+    """Seconds since ``last_us`` (0 at the first call), within [0, MAX_DT_S]: a paused or
+    jumping clock never yanks the reference."""
+    return 0.0 if last_us is None else min(max((now_us - last_us) * 1e-6, 0.0), MAX_DT_S)
+
+
 SMOOTH_W_RAD_S = 4.0        # filter bandwidth: lag 0.5 s, jerk <= 1.5 a
 SNAP_DIST_M = 1e-3          # the pre-reference snaps onto its target within this...
 SNAP_SPEED_M_S = 0.1        # ...and below this speed
