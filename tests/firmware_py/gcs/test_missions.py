@@ -13,32 +13,11 @@ from firmware_py.storage.boards import BOARDS
 from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.mission_store import DatamanStore, EepromMissionStore, dataman_bytes
 from quadsitl_common.mavlink_udp import mavlink as M, new_codec, parse_datagram
+from tests.firmware_py.gcs.fakes import FakeClock, FakeLink
 from tests.firmware_py.navigation.helpers import FakeParams
 
 TICK_US = 2500                                   # one 400 Hz firmware tick
 LAT, LON = -15.7939, -47.8828
-
-
-class FakeLink:
-    name = "gcs"
-
-    def __init__(self):
-        self.inbox, self.sent = [], []
-
-    def send(self, data):
-        self.sent.append(data)
-
-    def receive(self):
-        out, self.inbox = self.inbox, []
-        return out
-
-
-class FakeClock:
-    def __init__(self):
-        self.t_us = 0
-
-    def now_us(self):
-        return self.t_us
 
 
 class Vehicle:
@@ -48,7 +27,7 @@ class Vehicle:
     def __init__(self, store=None):
         self.storage = MemoryStorage(dataman_bytes(50))
         self.store = store or DatamanStore(self.storage, capacity=50)
-        self.clock, self.link, self.texts = FakeClock(), FakeLink(), []
+        self.clock, self.link, self.texts = FakeClock(t_us=0), FakeLink(), []
         self.nav = Commander(FakeParams(), lambda sev, text: self.texts.append(text))
         self.missions = MissionService(self.store, self.nav, system_id=1,
                                        notify=lambda sev, text: self.texts.append(text))
