@@ -1,7 +1,7 @@
 """The parameter protocol, ground side: fetch every parameter, read one, set one over a Link.
 
 PARAM_VALUE / PARAM_SET carry every value in a float32 field. PX4 (and this firmware,
-HEARTBEAT autopilot 12; firmware_py/gcs/services.py) uses the BYTEWISE encoding: an
+HEARTBEAT autopilot 12; firmware_py/gcs/parameters.py) uses the BYTEWISE encoding: an
 integer's bytes are stored in that float's bytes (INT32 7 travels as the float whose bits are
 0x00000007). ArduPilot (autopilot 3) casts instead (7 travels as 7.0). The encoding is chosen
 from the vehicle's HEARTBEAT (quadsitl_common.param_encoding does the bytes). A refused

@@ -44,6 +44,7 @@ from pathlib import Path
 
 from pymavlink import mavutil
 
+from firmware_py.navigation.land import LAND_SLOW_ALT_M
 from firmware_py.storage.param_table import TABLE
 from quadsitl_common.geodesy import EARTH_RADIUS_M
 
@@ -112,7 +113,7 @@ class VehicleLimits:
     up_vel_m_s: float = _firmware_default("MPC_Z_VEL_MAX_UP")
     down_vel_m_s: float = _firmware_default("MPC_Z_VEL_MAX_DN")
     land_speed_m_s: float = _firmware_default("MPC_LAND_SPEED")     # below land_slow_alt_m
-    land_slow_alt_m: float = 3.0       # firmware_py/navigation/land.py LAND_SLOW_ALT_M (a constant, not a parameter)
+    land_slow_alt_m: float = LAND_SLOW_ALT_M     # the firmware's landing constant (not a parameter)
     yaw_rate_deg_s: float = _firmware_default("MC_YAWRATE_MAX")
     rtl_return_alt_m: float = _firmware_default("RTL_RETURN_ALT")
     xy_vel_max_m_s: float = _firmware_default("MPC_XY_VEL_MAX")

@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..model import V_MAX
+from quadsitl_common.esc import V_MAX
+
 from .gains import TickGains
 
 _TWO_PI = 2.0 * math.pi

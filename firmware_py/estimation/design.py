@@ -57,9 +57,11 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from quadsitl_common.esc import V_MAX
+
 from ..control.linearize import zoh
+from ..model import VehicleModel
 from .riccati import filter_dare, van_loan_qd
-from ..model import V_MAX, VehicleModel
 
 # ISA troposphere (ICAO Doc 7488): the same constants as the plant's atmosphere model.
 ISA_SEA_LEVEL_PA = 101325.0

@@ -17,7 +17,7 @@ INT32, REAL32 = M.MAV_PARAM_TYPE_INT32, M.MAV_PARAM_TYPE_REAL32
 # --------------------------------------------------------------------------- encoding
 
 def test_int32_travels_bytewise_as_the_firmware_sends_it():
-    # what firmware_py/gcs/services.py puts in PARAM_VALUE.param_value for an INT32 400
+    # what firmware_py/gcs/parameters.py puts in PARAM_VALUE.param_value for an INT32 400
     wire = struct.unpack("<f", struct.pack("<i", 400))[0]
     assert wire != 400.0                       # a cast would have sent 400.0
     assert decode_value(wire, INT32) == 400

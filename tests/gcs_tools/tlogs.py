@@ -1,9 +1,10 @@
 """Telemetry logs written by hand for the flight-log, report and reader tests: a Tlog that writes
 records as MAVProxy does, and the quaternion of Z-Y-X Euler angles."""
-import math
 import struct
 
 from pymavlink.dialects.v20 import common as mavlink2
+
+from quadsitl_common.rotations import quat_from_euler
 
 M = mavlink2
 HOME = (-15.7939, -47.8828, 1172.0)
@@ -48,9 +49,5 @@ class Tlog:
 
 
 def quaternion_wxyz(roll, pitch, yaw):
-    """Z-Y-X Euler angles -> scalar-first quaternion, body to NED."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
+    """Z-Y-X Euler angles -> scalar-first quaternion, body to NED (the project's one rotation maths)."""
+    return list(quat_from_euler(roll, pitch, yaw))
