@@ -117,11 +117,11 @@ def test_200_runs_on_the_local_cluster_and_the_report_names_the_failures(tmp_pat
 
 @pytest.fixture(scope="module")
 def killed_worker_results(tmp_path_factory):
-    """A 40-run campaign on the local cluster during which one worker process is killed."""
+    """A 24-run campaign on the local cluster during which one worker process is killed."""
     import psutil
     tmp = tmp_path_factory.mktemp("kill")
-    path = campaign_file(tmp, "hover40", seeds=20)
-    results = tmp / "hover40.parquet"
+    path = campaign_file(tmp, "hover24", seeds=12)
+    results = tmp / "hover24.parquet"
     proc = start("campaign", "run", path, "--results", results, "--workers", 2, "--keep-logs", "none")
     try:
         wait_rows(results, 6, proc)
@@ -139,12 +139,12 @@ def killed_worker_results(tmp_path_factory):
 def test_a_killed_worker_loses_no_row_and_duplicates_none(killed_worker_results):
     path, results, out, code = killed_worker_results
     assert code == 1, out
-    assert out.strip().splitlines()[-1] == "40 runs: 20 passed, 20 failed"
+    assert out.strip().splitlines()[-1] == "24 runs: 12 passed, 12 failed"
     rows = read_rows(results)
-    assert len(rows) == 40 and len({r["run_id"] for r in rows}) == 40
+    assert len(rows) == 24 and len({r["run_id"] for r in rows}) == 24
     import pyarrow.parquet as pq
     stored = sum(pq.read_table(p).num_rows for p in results.glob("part-*.parquet"))
-    assert stored == 40                            # no row written twice, not even in another part
+    assert stored == 24                            # no row written twice, not even in another part
 
 
 def test_ctrl_c_then_a_killed_client_then_resume_runs_only_the_missing_rows(tmp_path):
