@@ -12,15 +12,11 @@ import math
 from dataclasses import dataclass
 
 from quadsitl_common.esc import V_MAX
+from quadsitl_common.rotations import wrap_pi
 
 from .gains import TickGains
 
-_TWO_PI = 2.0 * math.pi
-
-
-def wrap(a: float) -> float:
-    """Angle to [-pi, pi)."""
-    return (a + math.pi) % _TWO_PI - math.pi
+wrap = wrap_pi                     # the estimator's angles live in [-pi, pi]
 
 
 @dataclass(slots=True)

@@ -24,11 +24,10 @@ from .views import CommanderView, ParamStoreView, VehicleView
 
 
 class GcsServices:
-    """The rooms on `links`. `commander` None builds links with no vehicle behind them (the
-    mission protocol's own tests): then nothing that reads the vehicle runs on the tick."""
+    """The rooms on `links`, each reading the vehicle through its typed view (gcs/views.py)."""
 
-    def __init__(self, links, *, system_id: int, params: ParamStoreView | None, commander: CommanderView | None,
-                 view: VehicleView | None, clock, component_id: int = mavlink.MAV_COMP_ID_AUTOPILOT1,
+    def __init__(self, links, *, system_id: int, params: ParamStoreView, commander: CommanderView,
+                 view: VehicleView, clock, component_id: int = mavlink.MAV_COMP_ID_AUTOPILOT1,
                  missions=None, files=()):
         self.clock = clock
         self.router = Router(links, system_id=system_id, component_id=component_id,
@@ -46,7 +45,6 @@ class GcsServices:
         for room in (self.probes, self.commands, self.parameters, missions):
             if room is not None:
                 self.router.add_handlers(room.handlers())
-        self._has_vehicle = commander is not None
 
     @property
     def bad(self) -> dict[str, int]:
@@ -70,12 +68,10 @@ class GcsServices:
         now = self.clock.now_us()
         self.router.receive(now)
         self.commands.update(now)               # final ACKs of deferred commands
-        if self._has_vehicle:
-            self.streams.send_camera_triggers()
+        self.streams.send_camera_triggers()
         self.router.send_texts()
         self.parameters.update(now)
         if self.missions is not None:           # mission protocol: retries, MISSION_CURRENT 1 Hz
             self.missions.update(self.links, now)
-        if self._has_vehicle:
-            self.streams.broadcast_home(now)
+        self.streams.broadcast_home(now)
         self.streams.send_streams(now)

@@ -17,7 +17,6 @@ mission (``load_mission``) and reads ``mission`` back.
 """
 from __future__ import annotations
 
-import math
 from typing import Callable
 
 from quadsitl_common.geodesy import ned_to_geodetic
@@ -184,7 +183,7 @@ class Commander:
             return CommandResult(Outcome.DENIED, f"attitude hold denied: {why}")
         if self.nav is not NavState.ALTCTL:
             self._switch(NavState.ALTCTL, self.ref.stop_point())
-        self.ref.attitude_sp = (float(roll_rad), float(pitch_rad), math.remainder(float(yaw_rad), 2 * math.pi))
+        self.ref.attitude_sp = (float(roll_rad), float(pitch_rad), wrap_pi(float(yaw_rad)))
         return CommandResult(Outcome.ACCEPTED)
 
     def rtl(self) -> CommandResult:

@@ -16,6 +16,7 @@ import numpy as np
 from quadsitl_common.esc import pulse_us_to_volts
 
 from .. import metrics as mt
+from ..report_metrics import wrap_pi_array
 
 
 @dataclass(frozen=True)
@@ -168,7 +169,7 @@ def compute(truth: dict, reference: dict, energy_j: float, targets_ned: list, ra
         m["max_error_m"] = float(np.max(np.sqrt(e["x"] ** 2 + e["y"] ** 2 + e["z"] ** 2)))
         if "yaw_rad" in reference:
             yaw_ref = np.interp(ts, rt, np.unwrap(reference["yaw_rad"]))
-            m["ise_psi"] = mt.ise(ts, np.angle(np.exp(1j * (yaw_ref - truth["yaw_rad"][sl]))))   # wrapped to +-pi
+            m["ise_psi"] = mt.ise(ts, wrap_pi_array(yaw_ref - truth["yaw_rad"][sl]))
     return m, landed
 
 

@@ -13,7 +13,7 @@ from firmware_py.storage.boards import BOARDS
 from firmware_py.storage.eeprom import Eeprom
 from firmware_py.storage.mission_store import DatamanStore, EepromMissionStore, dataman_bytes
 from quadsitl_common.mavlink_udp import mavlink as M, new_codec, parse_datagram
-from tests.firmware_py.gcs.fakes import FakeClock, FakeLink
+from tests.firmware_py.gcs.fakes import FakeClock, FakeLink, FakeView, param_store
 from tests.firmware_py.navigation.helpers import FakeParams
 
 TICK_US = 2500                                   # one 400 Hz firmware tick
@@ -31,8 +31,8 @@ class Vehicle:
         self.nav = Commander(FakeParams(), lambda sev, text: self.texts.append(text))
         self.missions = MissionService(self.store, self.nav, system_id=1,
                                        notify=lambda sev, text: self.texts.append(text))
-        self.gcs = GcsServices([self.link], system_id=1, params=None, commander=None, view=None,
-                               clock=self.clock, missions=self.missions)
+        self.gcs = GcsServices([self.link], system_id=1, params=param_store(), commander=self.nav,
+                               view=FakeView(), clock=self.clock, missions=self.missions)
         self.gcs.links[0].intervals_us = {}      # no telemetry streams in these tests
         self.client = new_codec(255, 190)
         self.rx = new_codec(255, 190)
