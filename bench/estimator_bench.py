@@ -1,20 +1,23 @@
 """Micro-benchmark of the estimator's per-tick cost (not a test: timings vary by machine).
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python -m tests.firmware_py.estimation.benchmark
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/estimator_bench.py
 
 Records a flight of the real plant once, then replays its sensor frames through a fresh
 estimator and times each ``update`` call. At 400 Hz the loop has 2500 us per tick.
 """
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from firmware_py.estimation import Estimator, EstimatorConfig
-from firmware_py.model import DEFAULT_MODEL
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from .flight import fly
+from firmware_py.estimation import Estimator, EstimatorConfig  # noqa: E402
+from firmware_py.model import DEFAULT_MODEL  # noqa: E402
+from tests.firmware_py.estimation.flight import fly  # noqa: E402  (the recorded flight the tests use)
 
 
 def per_tick_cost_us(duration_s: float = 20.0, repeats: int = 3, loop_rate_hz: float = 400.0) -> dict:
