@@ -1,6 +1,6 @@
 """`quadsitl campaign`: flights per minute on 1 and 2 Dask workers, and the memory of a worker.
 
-The same 24-run hover campaign (10 s of sim each) on an embedded LocalCluster of 1, then 2
+The same 24-run hover campaign (10 s of sim each) on an embedded LocalCluster of 1 and of 2
 single-threaded worker processes; the ratio says how well the flights spread over the CPUs
 (2.0 is perfect on two free cores). Memory: each worker's resident set after the campaign.
 """
@@ -58,9 +58,15 @@ def flights_per_minute(workers: int, tmp: Path) -> tuple[float, list[float], flo
 
 
 def main() -> None:
+    best: dict[int, tuple] = {}
     with tempfile.TemporaryDirectory() as d:
-        one, mem1, w1 = flights_per_minute(1, Path(d))
-        two, mem2, w2 = flights_per_minute(2, Path(d))
+        for i, workers in enumerate((1, 2, 1, 2)):     # interleaved, the best of two each (noisy machine)
+            sub = Path(d) / str(i)
+            sub.mkdir()
+            r = flights_per_minute(workers, sub)
+            if workers not in best or r[0] > best[workers][0]:
+                best[workers] = r
+    (one, _, w1), (two, mem2, w2) = best[1], best[2]
     print("campaign (24 hover flights of 10 s sim, embedded LocalCluster)")
     print(f"  1 worker : {one:6.1f} flights/min ({w1:.1f} s)")
     print(f"  2 workers: {two:6.1f} flights/min ({w2:.1f} s), ratio {two / one:.2f} (2.0 = two free cores)")

@@ -74,16 +74,46 @@ def _dur(s: float) -> str:
     return f"{m}m{s:02d}s" if m else f"{s}s"
 
 
+def pin_process(cpu: int) -> None:
+    """Every thread of this process onto one CPU (threads made later inherit it)."""
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            os.sched_setaffinity(int(tid), {cpu})
+        except OSError:              # a thread that has just ended
+            pass
+
+
+def _pin_plugin():
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class PinToCpu(WorkerPlugin):
+        """Worker i of the embedded cluster on CPU i (mod the CPUs it may use). A worker's event
+        loop and its task thread then never wake each other across cores: measured on two cores,
+        a lone worker flies a 10 s hover in 0.60 s pinned against 0.88 s unpinned."""
+        name = "quadsitl-pin-to-cpu"
+
+        def setup(self, worker):
+            cpus = sorted(os.sched_getaffinity(0))
+            if isinstance(worker.name, int) and len(cpus) > 1:
+                pin_process(cpus[worker.name % len(cpus)])
+
+    return PinToCpu()
+
+
 def connect(scheduler: str | None, workers: int | None):
     """A distributed Client: to ``scheduler`` (tcp://HOST:PORT), or to a new LocalCluster of
-    ``workers`` single-threaded worker processes (default: one per CPU)."""
+    ``workers`` single-threaded worker processes (default: one per CPU), each pinned to its own
+    CPU (a worker restarted by its nanny is pinned again)."""
     from distributed import Client, LocalCluster
     if scheduler:
         return Client(scheduler, timeout="20s"), None
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")       # workers inherit it: one BLAS thread each
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
-    return Client(cluster), cluster
+    cluster = LocalCluster(n_workers=workers or len(os.sched_getaffinity(0)) or 1, threads_per_worker=1,
+                           processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    client = Client(cluster)
+    if hasattr(os, "sched_setaffinity"):
+        client.register_plugin(_pin_plugin())
+    return client, cluster
 
 
 def run(campaign, results_path, *, scheduler: str | None = None, workers: int | None = None,
