@@ -111,7 +111,7 @@ def fly_row(campaign, row: dict, log_dir: str | None = None, keep_logs: str = "n
     ``keep_logs``: "all" keeps every run's tlog in ``log_dir``, "failed" only a failed run's,
     "none" records nothing. Never raises for a flight that goes wrong: the error is the outcome.
     """
-    from ..inprocess import InProcessError, InProcessVehicle
+    from ..inprocess import InProcessVehicle
     wall0 = time.monotonic()
     result = {"run_id": row["run_id"], "inputs": json.dumps({k: v for k, v in row.items() if k != "run_id"},
                                                              sort_keys=True)}
@@ -149,7 +149,7 @@ def fly_row(campaign, row: dict, log_dir: str | None = None, keep_logs: str = "n
         result.update(outcome="passed" if not failures else "failed", failures="; ".join(failures), error="",
                       sim_s=round(float(truth["time_s"][-1]) if len(truth["time_s"]) else 0.0, 6),
                       **{f"m_{k}": _clean(metrics[k]) for k in campaign.keep})
-    except (InProcessError, OSError, ValueError, RuntimeError) as exc:
+    except Exception as exc:  # noqa: BLE001 - one run's failure is its row's outcome, never the campaign's end
         result.update(outcome="error", failures="", error=f"{type(exc).__name__}: {exc}",
                       sim_s=0.0, **{f"m_{k}": math.nan for k in campaign.keep})
         if os.environ.get("QUADSITL_CAMPAIGN_TRACEBACK"):

@@ -116,6 +116,15 @@ def connect(scheduler: str | None, workers: int | None):
     return client, cluster
 
 
+def error_result(campaign, row: dict, exc: BaseException) -> dict:
+    """The result of a row whose task could not complete (its worker died too often, ...)."""
+    import json
+    return {"run_id": row["run_id"], "inputs": json.dumps({k: v for k, v in row.items() if k != "run_id"},
+                                                           sort_keys=True),
+            "outcome": "error", "failures": "", "error": f"{type(exc).__name__}: {exc}", "sim_s": 0.0,
+            "tlog": "", "wall_s": 0.0, **{f"m_{k}": math.nan for k in campaign.keep}}
+
+
 def run(campaign, results_path, *, scheduler: str | None = None, workers: int | None = None,
         resume: bool = False, keep_logs: str = "failed", log_dir: str | None = None,
         stream=sys.stderr, client=None) -> Summary:
@@ -144,8 +153,12 @@ def run(campaign, results_path, *, scheduler: str | None = None, workers: int | 
         shared = client.scatter(campaign, broadcast=True)
         futures = [client.submit(fly_row, shared, r, log_dir, keep_logs, key=f"quadsitl-{campaign.digest}-{r['run_id']}",
                                  pure=False) for r in todo]
+        by_key = {f.key: r for f, r in zip(futures, todo)}
         for fut in as_completed(futures):
-            result = fut.result()
+            try:
+                result = fut.result()
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the row's outcome, not the end
+                result = error_result(campaign, by_key[fut.key], exc)
             pending.append(flat(campaign, result))
             ok = result["outcome"] == "passed"
             summary.ran += 1

@@ -269,7 +269,8 @@ def load(path) -> Campaign:
     """Read and check a campaign file; raises CampaignError naming the key that is wrong."""
     path = Path(path)
     try:
-        doc = tomllib.loads(path.read_text())
+        doc = tomllib.loads(read_text_limited(path, CAMPAIGN_FILE_MAX_BYTES, "campaign file",
+                                              lambda reason: _err(path, reason), encoding="utf-8"))
     except OSError as exc:
         raise CampaignError(f"{path}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
