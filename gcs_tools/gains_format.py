@@ -32,6 +32,8 @@ from firmware_py.storage.boards import BOARDS
 from firmware_py.storage.eeprom import MAGIC as IMAGE_MAGIC, Eeprom
 from firmware_py.storage.gains import GainTableError, decode_table
 
+from .file_limits import GAINS_FILE_MAX_BYTES, read_bytes_limited
+
 GAINS_AREA = "gains"         # the Eeprom area the firmware keeps the table in
 
 W_MIN = 1e-3                 # rad/s: phase crossings below this are the free integrators, not margins
@@ -270,7 +272,8 @@ def read_table_bytes(path: str | Path) -> tuple[bytes, str]:
     """(table bytes, what the file is) of a table file or an EEPROM image (told by size and magic)."""
     path = Path(path)
     try:
-        data = path.read_bytes()
+        data = read_bytes_limited(path, GAINS_FILE_MAX_BYTES, "gain table file",
+                                  lambda reason: TableFileError(f"{path}: {reason}"))
     except FileNotFoundError:
         raise TableFileError(f"{path}: no such file") from None
     except OSError as exc:

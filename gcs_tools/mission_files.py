@@ -17,6 +17,8 @@ from pathlib import Path
 
 from quadsitl_common import mission_items as mi
 
+from .file_limits import MISSION_FILE_MAX_BYTES, read_bytes_limited
+
 from .mission_model import Mission, MissionFileError, check_coordinates, check_number, make_item, validate_mission
 from .mission_plan import read_plan
 from .mission_wpl import read_wpl
@@ -57,7 +59,8 @@ def read_mission(path, *, alt_m: float | None = None) -> Mission:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = read_bytes_limited(path, MISSION_FILE_MAX_BYTES, "mission file",
+                                 lambda reason: MissionFileError(path, None, None, reason))
     except OSError as exc:
         raise MissionFileError(path, None, None, f"cannot read: {exc.strerror or exc}") from exc
     try:
@@ -135,7 +138,9 @@ def where_in_file(path, seq: int) -> str | None:
     the WPL line (its seq column is seq + 1: line 0 is home), the .plan item, the polyline point."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig", errors="replace")
+        text = read_bytes_limited(path, MISSION_FILE_MAX_BYTES, "mission file",
+                                  lambda reason: MissionFileError(path, None, None, reason)
+                                  ).decode("utf-8-sig", errors="replace")
         kind = detect_format(text)
     except (OSError, MissionFileError):
         return None

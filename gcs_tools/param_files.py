@@ -10,6 +10,7 @@ from pathlib import Path
 
 from quadsitl_common.param_encoding import FLOAT_TYPES, TYPE_NAMES, f32
 
+from .file_limits import PARAMS_FILE_MAX_BYTES, read_text_limited
 from .param_values import ParamValue, format_value, parse_value
 
 __all__ = ["ParamFileError", "params_file_text", "read_params_file", "write_params_file"]
@@ -45,7 +46,8 @@ def read_params_file(path: str | Path) -> tuple[dict[str, ParamValue], set[tuple
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        text = read_text_limited(path, PARAMS_FILE_MAX_BYTES, "parameter file",
+                                 lambda reason: ParamFileError(f"{path}: {reason}"))
     except FileNotFoundError:
         raise ParamFileError(f"{path}: no such file") from None
     except UnicodeDecodeError:

@@ -26,6 +26,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from .file_limits import MISSION_FILE_MAX_BYTES, read_text_limited
+
 __all__ = ["PathPoint", "PolylineError", "read_polyline", "parse_polyline"]
 
 MIN_POINTS = 2
@@ -68,7 +70,9 @@ def read_polyline(path: str | Path) -> list[PathPoint]:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")   # -sig: tolerate a BOM from spreadsheet exports
+        # -sig: tolerate a BOM from spreadsheet exports
+        text = read_text_limited(path, MISSION_FILE_MAX_BYTES, "path file",
+                                 lambda reason: PolylineError(f"{path}: {reason}"))
     except FileNotFoundError:
         raise PolylineError(f"{path}: no such file") from None
     except UnicodeDecodeError as exc:

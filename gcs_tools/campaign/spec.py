@@ -44,6 +44,7 @@ import numpy as np
 
 from firmware_py.storage.param_table import CONTROLLERS, TABLE
 
+from ..file_limits import CAMPAIGN_FILE_MAX_BYTES, read_text_limited
 from .criteria import CRITERIA, METRICS
 
 
