@@ -51,6 +51,7 @@ from typing import Iterable, Mapping
 from quadsitl_common.mavftp import HEADER, MAX_DATA, OP_NAMES, PAYLOAD_LEN, Err, Op, crc32
 
 from .ftp_files import FileTree, FsError, VirtualFile, canonical_path, commit
+from .texts import fitted
 
 MAX_WRITE_BYTES = 64 * 1024             # a write buffer grows no further
 BURST_CHUNKS = 16                       # replies per BurstReadFile request
@@ -169,8 +170,9 @@ class FtpServer:
             body = bytes([nak.code]) if nak.err is None else bytes([nak.code, nak.err & 0xFF])
             replies = [_pack(req, Op.NAK, body)]
         except Exception as exc:  # noqa: BLE001 - a file's bug must not stop the flight loop
-            self._notices.append(Notice(SEVERITY_WARNING, f"FTP: {OP_NAMES.get(opcode, opcode)} failed: "
-                                                          f"{type(exc).__name__}: {exc}"[:200]))
+            # the exception's text may quote the request: escaped and cut (gcs/texts.py)
+            self._notices.append(Notice(SEVERITY_WARNING, fitted(f"FTP: {OP_NAMES.get(opcode, opcode)} failed: ",
+                                                                 f"{type(exc).__name__}: {exc}")))
             replies = [_pack(req, Op.NAK, bytes([Err.FAIL]))]
         if self.session is not None and now_us is not None:
             self.session.last_us = now_us

@@ -13,6 +13,12 @@ with an ACK code that says what is wrong, plus a STATUSTEXT. The mission in forc
 when the last item is accepted and stored. Only MAV_MISSION_TYPE_MISSION is kept: fence and rally uploads
 are refused with UNSUPPORTED, their downloads answered with COUNT 0.
 
+Partners: one upload at a time, as PX4 (a second client's MISSION_COUNT during an upload is
+answered MISSION_ACK ERROR, to that client), but downloads are per client (link, system id,
+component id), each of the mission as it was when it asked, so neither another client's download
+nor a stranger's unfinished upload blocks a GCS's download (PX4 ignores the request while busy).
+A mission another client stored is announced on every link by MISSION_CURRENT (its new total).
+
 Where PX4 is stricter, lossy links win (each deviation is marked "PX4:"): a download answers a
 request for any seq (PX4 aborts on one that is neither the next nor the last), a repeated
 MISSION_COUNT from the uploading client re-sends the current request whatever item the
@@ -47,6 +53,7 @@ DOWNLOAD_TIMEOUT_US = 5_000_000       # PX4's MAVLINK_MISSION_PROTOCOL_TIMEOUT_D
 CURRENT_PERIOD_US = 1_000_000         # MISSION_CURRENT broadcast, 1 Hz
 REACHED_REPEATS = 10                  # PX4 repeats the last MISSION_ITEM_REACHED 10 times at 1 Hz
 UINT16_MAX = 65535
+MAX_DOWNLOADS = 8                     # downloads kept at once; beyond, the one idle longest ends
 
 _CURRENT_FIELDS = set(M.MAVLink_mission_current_message.fieldnames)
 
@@ -98,7 +105,7 @@ class MissionService:
         self.sysid, self.compid = system_id, component_id
         self.notify = notify
         self._upload: _Transfer | None = None
-        self._download: _Transfer | None = None
+        self._downloads: dict[tuple, _Transfer] = {}     # (id(link), sysid, compid) -> download
         self._last_upload: _Transfer | None = None
         self._current_sent: int | None = None     # the seq of the last MISSION_CURRENT
         self._reached_serial = navigator.mission.reached_serial   # reaches already announced
@@ -141,9 +148,9 @@ class MissionService:
                                                     f"old mission kept")
             else:
                 self._request(up, now)
-        dl = self._download
-        if dl is not None and now - dl.last_us >= DOWNLOAD_TIMEOUT_US:
-            self._download = None             # the client went away (it drives a download)
+        for key, dl in list(self._downloads.items()):
+            if now - dl.last_us >= DOWNLOAD_TIMEOUT_US:
+                del self._downloads[key]      # the client went away (it drives a download)
         progress = self.navigator.mission
         if progress.reached_serial != self._reached_serial:
             # an item reached: MISSION_ITEM_REACHED now and with the next ten MISSION_CURRENTs
@@ -175,11 +182,7 @@ class MissionService:
                 self._request(up, now)
                 return
             self._upload = None               # the client started over with another mission
-        dl = self._download
-        if dl is not None and not self._same(dl, ls, ids):
-            self._busy(ls, ids, msg.mission_type, "download")
-            return
-        self._download = None
+        self._downloads.pop(_key(ls, ids), None)   # others' downloads go on with their snapshot
         if msg.mission_type != M.MAV_MISSION_TYPE_MISSION:
             # nothing stored but missions: an empty fence/rally plan is what we have, any other is refused
             if msg.count:
@@ -246,12 +249,16 @@ class MissionService:
         if msg.mission_type != M.MAV_MISSION_TYPE_MISSION:
             ls.link.send(ls.mav.mission_count_encode(*ids, 0, msg.mission_type).pack(ls.mav))
             return
-        other_download = self._download is not None and not self._same(self._download, ls, ids)
-        if self._upload is not None or other_download:
+        if self._upload is not None and self._same(self._upload, ls, ids):
             self.notify(M.MAV_SEVERITY_INFO, "Mission download request ignored, transfer active")
             return
-        self._download = _Transfer(ls, ids, len(self.mission), snapshot=self.mission, last_us=now) \
-            if self.mission else None
+        key = _key(ls, ids)
+        self._downloads.pop(key, None)
+        if self.mission:
+            if len(self._downloads) >= MAX_DOWNLOADS:
+                idle = min(self._downloads, key=lambda k: self._downloads[k].last_us)
+                del self._downloads[idle]
+            self._downloads[key] = _Transfer(ls, ids, len(self.mission), snapshot=self.mission, last_us=now)
         ls.link.send(ls.mav.mission_count_encode(*ids, len(self.mission)).pack(ls.mav))
 
     def handle_mission_request(self, ls, msg, now: int) -> None:
@@ -259,11 +266,12 @@ class MissionService:
         a float MISSION_ITEM in degrees and the float frame, as PX4 does (its _int_mode)."""
         if not self._for_us(msg):
             return
-        ids, dl = _ids(msg), self._download
-        if dl is None or not self._same(dl, ls, ids) or msg.mission_type != dl.mission_type:
+        ids = _ids(msg)
+        dl = self._downloads.get(_key(ls, ids))
+        if dl is None or msg.mission_type != dl.mission_type:
             return                      # no download from this client: ignored, as PX4 does
         if msg.seq >= dl.count:
-            self._download = None
+            del self._downloads[_key(ls, ids)]
             self._ack(ls, ids, M.MAV_MISSION_INVALID_SEQUENCE)
             return
         dl.last_us = now
@@ -283,10 +291,10 @@ class MissionService:
         if not self._for_us(msg):
             return
         ids = _ids(msg)
-        if self._download is not None and self._same(self._download, ls, ids):
-            self._download = None       # download finished (or given up by the client)
-        elif self._upload is not None and self._same(self._upload, ls, ids) \
-                and msg.type == M.MAV_MISSION_OPERATION_CANCELLED:
+        if self._downloads.pop(_key(ls, ids), None) is not None:
+            return                      # download finished (or given up by the client)
+        up = self._upload
+        if up is not None and self._same(up, ls, ids) and msg.type == M.MAV_MISSION_OPERATION_CANCELLED:
             self._upload = None
             self.notify(M.MAV_SEVERITY_INFO, "Mission upload cancelled; old mission kept")
 
@@ -294,11 +302,11 @@ class MissionService:
         if not self._for_us(msg):
             return
         ids = _ids(msg)
-        for t, what in ((self._upload, "upload"), (self._download, "download")):
-            if t is not None and not self._same(t, ls, ids):
-                self._busy(ls, ids, msg.mission_type, what)
-                return
-        self._upload = self._download = None
+        if self._upload is not None and not self._same(self._upload, ls, ids):
+            self._busy(ls, ids, msg.mission_type, "upload")
+            return
+        self._upload = None
+        self._downloads.pop(_key(ls, ids), None)
         ok = True
         if msg.mission_type in (M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_ALL):
             ok = self._replace([], 0)
@@ -382,3 +390,8 @@ class MissionService:
 
 def _ids(msg) -> tuple[int, int]:
     return msg.get_srcSystem(), msg.get_srcComponent()
+
+
+def _key(ls, ids: tuple[int, int]) -> tuple:
+    """A client: its link and its (sysid, compid)."""
+    return (id(ls), *ids)

@@ -18,6 +18,7 @@ from ..navigation.commander import CommandResult, Outcome
 from ..storage.eeprom import EepromError
 from .commands import Command, CommandHandler, Deferred, unsupported
 from .router import Handler, LinkState, Router
+from .texts import fitted
 from .views import CommanderView, ParamStoreView
 
 M = mavlink
@@ -28,13 +29,24 @@ STORAGE_TEXT = {0.0: "Parameters loaded", 1.0: "Parameters saved", 2.0: "Paramet
 
 def param_name(msg) -> str:
     """param_id of a PARAM_REQUEST_READ / PARAM_SET (pymavlink gives str or bytes)."""
-    return msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else msg.param_id.decode()
+    raw = param_id_bytes(msg)
+    return raw.decode("utf-8", "replace")
+
+
+def param_id_bytes(msg) -> bytes:
+    """The param_id bytes as sent, without the padding: pymavlink keeps them beside its
+    decoded str (``_param_id_raw``), which has lost invalid UTF-8 to U+FFFD."""
+    raw = getattr(msg, "_param_id_raw", None)       # pymavlink's own field, not a neighbour's
+    if not isinstance(raw, (bytes, bytearray)):
+        raw = msg.param_id.encode("utf-8", "replace") if isinstance(msg.param_id, str) else bytes(msg.param_id)
+    return bytes(raw).split(b"\x00", 1)[0]
 
 
 class ParameterService:
     def __init__(self, router: Router, params: ParamStoreView, commander: CommanderView):
         self.router, self.params, self.commander = router, params, commander
         self._queue: deque[tuple[LinkState, int]] = deque()     # (link, index) still to send
+        self._listing: set[LinkState] = set()                   # links with a list in the queue
 
     def handlers(self) -> dict[str, Handler]:
         return {"PARAM_REQUEST_LIST": self.handle_param_request_list,
@@ -52,9 +64,17 @@ class ParameterService:
 
     # ------------------------------------------------------------------ handlers
     def handle_param_request_list(self, ls: LinkState, msg, now: int) -> None:
+        """The whole list on the link that asked. A repeat while that link's list is still
+        going is ignored (PX4 restarts it: a flood of repeats would never let it end), and a
+        new list costs the sender one reply token per parameter (input_budget.py)."""
         if not self.router.for_our_component(msg):
             return
-        self._queue = deque(q for q in self._queue if q[0] is not ls)
+        if ls in self._listing:
+            ls.input.limited += 1
+            return
+        if not self.router.allow(ls, msg, now, self.params.count):
+            return
+        self._listing.add(ls)
         self._queue.extend((ls, i) for i in range(self.params.count))
 
     def handle_param_request_read(self, ls: LinkState, msg, now: int) -> None:
@@ -64,11 +84,11 @@ class ParameterService:
         if index < 0:
             name = param_name(msg)
             if name not in self.params.names():
-                self._unknown_param(f"unknown param: {name}", M.MAV_SEVERITY_INFO)
+                self._unknown_param(fitted("[pm] unknown param: ", param_id_bytes(msg)), M.MAV_SEVERITY_INFO)
                 return
             index = self.params.index_of(name)
         if not 0 <= index < self.params.count:
-            self._unknown_param(f"unknown param ID: {index}", M.MAV_SEVERITY_INFO)
+            self._unknown_param(f"[pm] unknown param ID: {index}", M.MAV_SEVERITY_INFO)
             return
         ls.send(self.param_value(index))
 
@@ -77,7 +97,7 @@ class ParameterService:
             return
         name = param_name(msg)
         if name not in self.params.names():
-            self._unknown_param(f"unknown param: {name}", M.MAV_SEVERITY_WARNING)
+            self._unknown_param(fitted("[pm] unknown param: ", param_id_bytes(msg)), M.MAV_SEVERITY_WARNING)
             return
         index = self.params.index_of(name)
         row = self.params.row(name)
@@ -96,16 +116,21 @@ class ParameterService:
 
     def _unknown_param(self, text: str, severity: int) -> None:
         """No PARAM_VALUE for a parameter we do not have (as PX4), but say so every time, in
-        PX4's words ("[pm] unknown param: NAME"): a typo in a script must not pass unseen."""
+        PX4's words ("[pm] unknown param: NAME", the name escaped and cut to one STATUSTEXT,
+        gcs/texts.py): a typo in a script must not pass unseen."""
         self.router.count("request for an unknown parameter")
-        self.router.statustext(severity, f"[pm] {text}"[:200])
+        self.router.statustext(severity, text)
 
     # ------------------------------------------------------------------ every tick
     def update(self, now: int) -> None:
         """The next PARAMS_PER_TICK values of a list being sent."""
+        if not self._queue:
+            return
         for _ in range(min(PARAMS_PER_TICK, len(self._queue))):
             ls, i = self._queue.popleft()
             ls.send(self.param_value(i))
+            if i == self.params.count - 1:
+                self._listing.discard(ls)                       # that link's list is complete
 
     # ------------------------------------------------------------------ MAV_CMD_PREFLIGHT_STORAGE
     def preflight_storage(self, c: Command, ls, now: int) -> CommandResult:

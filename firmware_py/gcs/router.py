@@ -4,6 +4,10 @@ As PX4's mavlink_receiver: each message type has one handler, found in a table (
 name -> ``handler(link_state, msg, now_us)``) that the service rooms fill. A message with no
 handler is ignored, as PX4 does. Input from the network never stops the loop: a handler that
 raises is counted in ``bad`` and reported once by STATUSTEXT (the one broad guard).
+
+Input is handled within the budget of input_budget.py: per link and tick a bounded number of
+messages and bytes (the rest waits in a short backlog or is dropped, counted), and a request
+that is answered only while its sender and its link have reply tokens (``REPLY_COST``).
 """
 from __future__ import annotations
 
@@ -11,10 +15,18 @@ from typing import Callable
 
 from quadsitl_common.mavlink_udp import mavlink, new_codec, parse_datagram
 
+from .input_budget import MAX_DATAGRAM_BYTES, LinkInput, ReplyLimiter
+
 M = mavlink
 STATUSTEXT_BYTES = 50               # MAVLink STATUSTEXT.text; longer texts go in MAVLink 2 chunks
 
 Handler = Callable[["LinkState", object, int], None]
+# requests answered with a reply (an ACK, a value, a count): the replies each costs the sender's
+# and the link's tokens. PARAM_REQUEST_LIST costs the whole list (gcs/parameters.py); requests a
+# transfer in progress drives (MISSION_REQUEST_INT, MISSION_ITEM_INT, FTP) are paced by it, not here
+REPLY_COST = {"COMMAND_LONG": 1, "COMMAND_INT": 1, "SET_MODE": 1, "PARAM_REQUEST_READ": 1,
+              "PARAM_SET": 1, "MISSION_REQUEST_LIST": 1, "MISSION_COUNT": 1, "MISSION_CLEAR_ALL": 1,
+              "MISSION_SET_CURRENT": 1, "PING": 1, "TIMESYNC": 1}
 
 
 class LinkState:
@@ -28,6 +40,7 @@ class LinkState:
     def __init__(self, link, mav: mavlink.MAVLink, intervals_us: dict[str, int] | None = None):
         self.link, self.mav = link, mav
         self.last_gcs_heartbeat_us: int | None = None
+        self.input = LinkInput(link.name)
         self._intervals_us: dict[str, int] = dict(intervals_us or {})
         self.next_due_us: dict[str, int] = {}
         self.next_stream_us = 0
@@ -66,29 +79,71 @@ class Router:
         self.bad: dict[str, int] = {}               # kind of bad input -> how many
         self._statustext: list[tuple[int, str]] = []
         self._text_id = 0                           # STATUSTEXT.id of the last chunked text
+        self.limiter = ReplyLimiter()
+        self._flood_said: set[str] = set()          # links whose first drop was reported
+        self.signing = None                         # gcs/signing.Signing: the gate of signed input
 
     def add_handlers(self, handlers: dict[str, Handler]) -> None:
         self.handlers.update(handlers)
 
     # ------------------------------------------------------------------ incoming
     def receive(self, now: int) -> None:
-        """Every datagram that arrived on every link, decoded and dispatched."""
+        """The datagrams of every link that fit this tick's budget, decoded and dispatched."""
         for ls in self.links:
-            for data in ls.link.receive():
+            inp = ls.input
+            inp.fill(ls.link, now)
+            inp.begin_tick()
+            while (data := inp.next_datagram()) is not None:
                 msgs, nbad = parse_datagram(ls.mav, data)
+                inp.spent(len(msgs) + nbad)
                 if nbad:
                     self.count_bad("malformed MAVLink")
                 for msg in msgs:
                     self.dispatch(ls, msg, now)
+            if inp.dropped and inp.name not in self._flood_said:
+                self._flood_said.add(inp.name)
+                self.statustext(M.MAV_SEVERITY_WARNING, f"{inp.name} link: input over budget, dropped"[:50])
 
     def dispatch(self, ls: LinkState, msg, now: int) -> None:
-        handler = self.handlers.get(msg.get_type())
+        name = msg.get_type()
+        handler = self.handlers.get(name)
         if handler is None:
             return                  # messages we have no service for are ignored, as PX4 does
+        cost = REPLY_COST.get(name)
+        if cost is not None and self.for_us(msg) and not self.allow(ls, msg, now, cost):
+            return
         try:
             handler(ls, msg, now)
         except Exception as exc:   # noqa: BLE001 - input from the network never stops the loop
-            self.count_bad(f"bad {msg.get_type()}: {type(exc).__name__}"[:40])
+            self.count_bad(f"bad {name}: {type(exc).__name__}"[:40])
+
+    def allow(self, ls: LinkState, msg, now: int, cost: float) -> bool:
+        """Whether the sender of `msg` and the link `ls` still have `cost` reply tokens (taken if
+        so); a request without them is ignored and counted (input_budget.py)."""
+        if self.limiter.allow(id(ls), (msg.get_srcSystem(), msg.get_srcComponent()), now, cost):
+            return True
+        ls.input.limited += 1
+        return False
+
+    def input_report(self) -> dict[str, int]:
+        """Per link, what the budget dropped or limited (RADIO_STATUS-like; the exit line lists it)."""
+        out = {}
+        for ls in self.links:
+            i = ls.input
+            for what, n in ((f"{i.name}: datagrams dropped over the input budget", i.dropped),
+                            (f"{i.name}: of them over {MAX_DATAGRAM_BYTES} bytes", i.oversized),
+                            (f"{i.name}: requests over the reply limit", i.limited)):
+                if n:
+                    out[what] = n
+        return out
+
+    def comm_errors(self) -> int:
+        """SYS_STATUS.errors_comm: bad input, dropped datagrams and limited requests."""
+        return self.bad_total() + sum(ls.input.dropped + ls.input.limited for ls in self.links)
+
+    def drop_rate_cpct(self) -> int:
+        """SYS_STATUS.drop_rate_comm [c%]: the worst link's share dropped over the last second."""
+        return min(10000, round(max((ls.input.drop_rate for ls in self.links), default=0.0) * 10000))
 
     def for_us(self, msg) -> bool:
         """Addressed to our system or to all. Another vehicle's traffic is normal behind a router

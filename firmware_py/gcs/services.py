@@ -16,6 +16,7 @@ from .ftp import FtpServer
 from .parameters import ParameterService
 from .probes import Probes
 from .router import Router
+from .signing import Signing
 from .streams.home import home
 from .streams.rates import default_intervals
 from .streams.service import StreamService
@@ -28,12 +29,13 @@ class GcsServices:
 
     def __init__(self, links, *, system_id: int, params: ParamStoreView, commander: CommanderView,
                  view: VehicleView, clock, component_id: int = mavlink.MAV_COMP_ID_AUTOPILOT1,
-                 missions=None, files=()):
+                 missions=None, files=(), signing=None):
         self.clock = clock
         self.router = Router(links, system_id=system_id, component_id=component_id,
                              intervals_us=default_intervals())
         self.links = self.router.links
-        self.sources = StreamSources(commander, view, params, system_id, self.router.bad_total)
+        self.sources = StreamSources(commander, view, params, system_id, self.router.comm_errors,
+                                     self.router.drop_rate_cpct)
         self.streams = StreamService(self.router, self.sources)
         self.parameters = ParameterService(self.router, params, commander)
         self.vehicle_commands = VehicleCommands(commander, view, params, self.router, missions)
@@ -42,14 +44,20 @@ class GcsServices:
             self.commands.add(table)
         self.probes = Probes(self.router, commander, FtpServer(files))
         self.missions = missions                # MissionService (gcs/missions.py) or None
+        # MAVLink 2 signing (gcs/signing.py): `signing` is (SigningStore, the record it held at boot)
+        self.signing = None if signing is None else Signing(self.router, *signing, commander)
+        if self.signing is not None:
+            self.router.signing = self.signing
+            self.router.add_handlers(self.signing.handlers())
         for room in (self.probes, self.commands, self.parameters, missions):
             if room is not None:
                 self.router.add_handlers(room.handlers())
 
     @property
     def bad(self) -> dict[str, int]:
-        """Bad input counted on the links, by kind (the firmware's last words list it)."""
-        return self.router.bad
+        """Bad input counted on the links, by kind, and per link what the input budget dropped
+        or limited (the firmware's last words list it)."""
+        return {**self.router.bad, **self.router.input_report()}
 
     @property
     def reboot_requested(self) -> bool:
@@ -67,6 +75,8 @@ class GcsServices:
     def update(self) -> None:
         now = self.clock.now_us()
         self.router.receive(now)
+        if self.signing is not None:
+            self.signing.update()               # the timestamp saved at disarm
         self.commands.update(now)               # final ACKs of deferred commands
         self.streams.send_camera_triggers()
         self.router.send_texts()

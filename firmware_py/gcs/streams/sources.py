@@ -1,5 +1,5 @@
 """What every stream reads: the commander, the vehicle, the parameters, and the router's count
-of bad input (SYS_STATUS). A stream is a function ``(sources, mav, now_us) -> [messages]``
+of bad, dropped and rate-limited input and the share dropped (SYS_STATUS). A stream is a function ``(sources, mav, now_us) -> [messages]``
 that returns [] while it has no data (no estimate yet, no GPS fix, no home)."""
 from __future__ import annotations
 
@@ -15,4 +15,5 @@ class StreamSources:
     view: VehicleView
     params: ParamStoreView
     system_id: int
-    bad_input_total: Callable[[], int]          # bad input the services counted
+    bad_input_total: Callable[[], int]          # bad input the services counted, dropped and limited
+    drop_rate_cpct: Callable[[], int] = lambda: 0   # SYS_STATUS.drop_rate_comm [c%] (router)

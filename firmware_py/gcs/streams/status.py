@@ -63,10 +63,11 @@ def sys_status(src: StreamSources, mav, now: int) -> list:
     amps_ca = int(sum(x.current_a for x in b) * 100) if b else -1
     remaining = int(min(x.remaining for x in b) * 100) if b and all(x.remaining >= 0 for x in b) else -1
     overruns, late, p99_us = v.loop_timing()
-    # errors_count1..4 are autopilot-specific: sim-link bad input, task overruns, and in
+    # drop_rate_comm / errors_comm: GCS input the budget dropped, and every bad, dropped or
+    # rate-limited input (gcs/input_budget.py). errors_count1..4 are autopilot-specific: sim-link bad input, task overruns, and in
     # real time the ticks that started > 0.5 ms late and the p99 tick-start lateness [us]
     return [mav.sys_status_encode(present, present, health, min(int(v.load() * 1000), 1000), volt_mv,
-                                  amps_ca, remaining, 0, src.bad_input_total() % 65536,
+                                  amps_ca, remaining, src.drop_rate_cpct(), src.bad_input_total() % 65536,
                                   v.bad_input_count() % 65536, min(overruns, 65535), min(late, 65535),
                                   min(int(p99_us), 65535))]
 

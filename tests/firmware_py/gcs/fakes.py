@@ -24,8 +24,8 @@ class FakeLink:
     def send(self, data):
         self.sent.append(data)
 
-    def receive(self):
-        out, self.inbox = self.inbox, []
+    def receive(self, max_datagrams=1 << 16):
+        out, self.inbox = self.inbox[:max_datagrams], self.inbox[max_datagrams:]
         return out
 
 
