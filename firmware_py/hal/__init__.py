@@ -42,8 +42,8 @@ class Link(Protocol):
     name: str
 
     def send(self, data: bytes) -> None: ...
-    def receive(self) -> list[bytes]:
-        """Datagrams that arrived since the last call (never blocks)."""
+    def receive(self, max_datagrams: int = 1 << 16) -> list[bytes]:
+        """Datagrams that arrived since the last call, at most `max_datagrams` (never blocks)."""
 
 
 class PwmOut(Protocol):

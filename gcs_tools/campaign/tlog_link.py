@@ -26,7 +26,7 @@ class TlogLink:
         if self._file is not None:
             self._file.write(struct.pack(">Q", EPOCH_US + int(self._now())) + data)
 
-    def receive(self) -> list[bytes]:
+    def receive(self, max_datagrams: int = 1 << 16) -> list[bytes]:
         return []
 
     def close(self) -> None:
