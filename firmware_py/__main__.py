@@ -5,9 +5,12 @@ import argparse
 import os
 import signal
 import sys
+import time
 
 from quadsitl_common.lifetime import exit_with_parent
 from quadsitl_common.px4_sitl import API_LOCAL_PORT, API_PORT, GCS_LOCAL_PORT, GCS_PORT, SIM_PORT
+from quadsitl_common.signing_key import SigningKeyError, read_key_file, timestamp_from_unix_s
+from quadsitl_common.sim_token import TOKEN_ENV, TokenError, token_from
 
 from .firmware import BootError, Firmware, FirmwareOptions
 from .hal.sitl import UdpGcsLink, UdpRealtimeSimLink, UdpSimLink
@@ -35,13 +38,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="set a parameter at boot and store it (repeatable), like `param set` in PX4's rcS")
     p.add_argument("--cpu", type=int, default=None,
                    help="run on this CPU from the first sensor frame (start-up uses them all)")
+    p.add_argument("--sim-token-file", default=None, metavar="PATH",
+                   help=f"the sim link's session token (first line); default ${TOKEN_ENV}, which "
+                        "`quadsitl sitl` sets (docs/notes/sim_link_trust.md)")
+    p.add_argument("--signing-key-file", default=None, metavar="FILE",
+                   help="MAVLink 2 signing key (64 hex characters or a MAVProxy passphrase), stored "
+                        "as SETUP_SIGNING would store it; unsigned GCS messages are then refused")
     p.add_argument("--fault-after-bytes", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--debug-slow-task-us", type=int, default=0, help=argparse.SUPPRESS)
     return p
 
 
 def options_from_args(args) -> FirmwareOptions:
-    return FirmwareOptions(board=args.board, instance=args.instance, eeprom=args.eeprom, wipe=args.wipe,
+    key = None if args.signing_key_file is None else read_key_file(args.signing_key_file)
+    return FirmwareOptions(signing_key=key, signing_timestamp=timestamp_from_unix_s(time.time()),
+                           board=args.board, instance=args.instance, eeprom=args.eeprom, wipe=args.wipe,
                            realtime=args.realtime, commands=args.commands, params=args.param,
                            fault_after_bytes=args.fault_after_bytes,
                            debug_slow_task_us=args.debug_slow_task_us)
@@ -52,16 +63,25 @@ def main(argv=None) -> int:
     exit_with_parent()                      # started by a launcher: end with it
     say = lambda text: print(f"firmware_py: {text}", file=sys.stderr, flush=True)   # noqa: E731
     i = args.instance
-    opts = options_from_args(args)
+    try:
+        opts = options_from_args(args)
+    except SigningKeyError as exc:
+        say(f"error: {exc}")
+        return 2
     sim_port = args.sim_port if args.sim_port is not None else SIM_PORT + i
     gcs_port = args.gcs_port if args.gcs_port is not None else GCS_PORT + i
     api_port = args.api_port if args.api_port is not None else API_PORT + i
+    try:
+        token = token_from(args.sim_token_file)
+    except TokenError as exc:
+        say(f"error: {exc}")
+        return 2
 
     def make_sim(loop_hz, sysid):
         plant = ("127.0.0.1", sim_port)
         if args.realtime:
-            return UdpRealtimeSimLink(plant, loop_rate_hz=loop_hz, system_id=sysid)
-        return UdpSimLink(plant, system_id=sysid)
+            return UdpRealtimeSimLink(plant, loop_rate_hz=loop_hz, system_id=sysid, token=token, say=say)
+        return UdpSimLink(plant, system_id=sysid, token=token, say=say)
 
     try:
         fw = Firmware(opts, make_sim=make_sim, make_links=lambda sysid: udp_gcs_links(i, gcs_port, api_port),

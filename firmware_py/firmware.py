@@ -37,6 +37,8 @@ class FirmwareOptions:
     params: list[str] = field(default_factory=list)     # NAME=VALUE set at boot and stored
     fault_after_bytes: int | None = None
     debug_slow_task_us: int = 0
+    signing_key: bytes | None = None          # --signing-key-file: stored as SETUP_SIGNING would
+    signing_timestamp: int = 0                # its initial timestamp [10 us since 2015]
 
     @property
     def eeprom_path(self) -> str:
@@ -154,8 +156,10 @@ class Firmware:
         from .storage.gain_file import GainTableFile
         gain_file = GainTableFile(eeprom, validate=lambda entries: boot.validate_gain_table(entries, model, loop_hz),
                                   is_armed=lambda: commander.armed, on_installed=gains.replace_all)
+        signing = boot.load_signing(eeprom, opts.signing_key, opts.signing_timestamp, say)
         vehicle.services = GcsServices(links, system_id=sysid, params=params, commander=commander,
-                                       view=vehicle, clock=hal.clock, missions=missions, files=[gain_file])
+                                       view=vehicle, clock=hal.clock, missions=missions, files=[gain_file],
+                                       signing=signing)
         if missions.load_problem:
             vehicle.notify("warning", missions.load_problem)
         self._runner = CommandSchedule(schedule, vehicle)
@@ -175,6 +179,9 @@ class Firmware:
                 if kind not in self._reported:
                     self._reported.add(kind)
                     self.vehicle.notify("warning", f"ignored {kind}")
+        if stats.events:                        # sim link news (hal/sitl.py: the plant lost, back)
+            for text in stats.take_events():
+                self.vehicle.notify("warning", text)
         return not self.vehicle.services.reboot_requested
 
     def shutdown(self) -> None:
@@ -182,6 +189,8 @@ class Firmware:
         say = self.say
         try:
             self.params.save()
+            if self.vehicle.services.signing is not None:
+                self.vehicle.services.signing.save()        # the timestamp moves on across reboots
             self.storage.flush()
         except (StorageError, OSError) as exc:   # a failing EEPROM file: say so, the run is over anyway
             say(f"error: parameters not saved at shutdown: {exc}")

@@ -27,6 +27,7 @@ from pathlib import Path
 from firmware_py.storage.param_table import CONTROLLERS
 from quadsitl_common.lifetime import PARENT_ENV
 from quadsitl_common.px4_sitl import API_PORT, GCS_PORT, READY_TEXT, SIM_PORT
+from quadsitl_common.sim_token import TOKEN_ENV, new_token
 
 
 class SitlError(RuntimeError):
@@ -47,6 +48,7 @@ class SitlProcesses:
     plant: subprocess.Popen
     firmware: subprocess.Popen
     instance: int
+    sim_token: str = field(default="", repr=False)     # the pair's session token (docs/notes/sim_link_trust.md)
 
     def stop(self, timeout_s: float = 10.0) -> tuple[int | None, int | None]:
         """SIGTERM both (firmware first: it flushes its EEPROM), then kill what is left."""
@@ -66,13 +68,19 @@ class SitlProcesses:
 def start(instance: int = 0, *, speed: str = "max", seed: int = 0, plant_args=(), firmware_args=(),
           workdir: str | Path = ".", pin_cpu: int | None = 0, sim_port: int | None = None,
           gcs_port: int | None = None, api_port: int | None = None, firmware_first: bool = True,
-          stdout=None, stderr=None, eeprom: str | Path | None = None) -> SitlProcesses:
-    """Start plant + firmware for one instance; ports default to PX4's plus the instance number."""
+          stdout=None, stderr=None, eeprom: str | Path | None = None,
+          sim_token: str | None = None) -> SitlProcesses:
+    """Start plant + firmware for one instance; ports default to PX4's plus the instance number.
+
+    The two share a fresh random session token (or ``sim_token``) in their environment, never
+    on the command line, so only this pair can take or reclaim the lockstep."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     sim = sim_port if sim_port is not None else SIM_PORT + instance
     # the children end with us, even if we are killed (quadsitl_common.lifetime)
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONUNBUFFERED="1", **{PARENT_ENV: str(os.getpid())})
+    token = sim_token or new_token()
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONUNBUFFERED="1",
+               **{PARENT_ENV: str(os.getpid()), TOKEN_ENV: token})
     plant_cmd = [sys.executable, "-m", "sitl_plant", "--sim-port", str(sim), "--speed", speed,
                  "--seed", str(seed), *plant_args]
     fw_cmd = [sys.executable, "-m", "firmware_py", "--instance", str(instance), "--sim-port", str(sim),
@@ -91,7 +99,7 @@ def start(instance: int = 0, *, speed: str = "max", seed: int = 0, plant_args=()
         fw_cmd += ["--cpu", str(pin_cpu)]
     plant = subprocess.Popen(plant_cmd, env=env, stdout=stdout, stderr=stderr, text=True)
     firmware = subprocess.Popen(fw_cmd, env=env, stdout=stdout, stderr=stderr, text=True)
-    return SitlProcesses(plant, firmware, instance)
+    return SitlProcesses(plant, firmware, instance, token)
 
 
 @dataclass

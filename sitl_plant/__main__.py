@@ -12,6 +12,7 @@ import time
 
 from quadsitl_common.lifetime import exit_with_parent
 from quadsitl_common.px4_sitl import SIM_PORT
+from quadsitl_common.sim_token import TOKEN_ENV, TokenError, token_from
 
 from . import airframes
 from .environment.wind import Wind, parse_steps
@@ -107,6 +108,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--truth-log", default=None, metavar="PATH.csv|PATH.npz")
     p.add_argument("--cpu", type=_nonneg_int, default=None,
                    help="run on this CPU once the firmware is found (start-up uses them all)")
+    p.add_argument("--sim-token-file", default=None, metavar="PATH",
+                   help=f"the sim link's session token (first line); default ${TOKEN_ENV}, which "
+                        "`quadsitl sitl` sets; without one the first firmware binds and a move is "
+                        "accepted only from the same host and system id (docs/notes/sim_link_trust.md)")
     return p
 
 
@@ -145,6 +150,11 @@ def main(argv=None) -> int:
     if problem:
         print(f"sitl_plant: error: {problem}", file=sys.stderr)
         return 2
+    try:
+        token = token_from(args.sim_token_file)
+    except TokenError as exc:
+        print(f"sitl_plant: error: {exc}", file=sys.stderr)
+        return 2
     plant = build_plant(args, af)
     port = SIM_PORT + args.instance if args.sim_port is None else args.sim_port
     if port > 65535:
@@ -163,7 +173,7 @@ def main(argv=None) -> int:
         print(f"sitl_plant: error: {exc}", file=sys.stderr)
         return 2
     sim = LockstepSimulator(plant, sock, speed=args.speed, reply_timeout_s=args.reply_timeout,
-                            duration_s=args.duration, truth_log=log, system_id=1 + args.instance,
+                            duration_s=args.duration, truth_log=log, system_id=1 + args.instance, token=token,
                             on_partner=(lambda: pin_to(args.cpu)) if args.cpu is not None else None)
 
     def stop(signum, frame):

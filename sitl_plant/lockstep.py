@@ -4,7 +4,9 @@ The plant is the clock: it sends each period's datagram (sim_protocol.py) and wa
 the HIL_ACTUATOR_CONTROLS that carries the same ``time_usec``. A missing answer makes it
 resend the very same datagram after a wall-clock timeout, so loss on the link never changes
 the trajectory. Invalid answers are counted, reported once per kind, and treated like a
-lost reply: they never move the vehicle.
+lost reply: they never move the vehicle. Only the partner (sim_partner.py: the first
+firmware, or one that reclaims the link with the session token) is listened to; every other
+sender is counted as a stranger and never reaches the lockstep.
 """
 from __future__ import annotations
 
@@ -12,7 +14,10 @@ import socket
 import sys
 import time
 
+from quadsitl_common import sim_codec as sc
+
 from .plant import Plant
+from .sim_partner import SimPartner
 from .sim_protocol import STALL_REPORT_S, LinkStats, SimProtocol
 
 __all__ = ["LinkStats", "LockstepSimulator"]
@@ -21,17 +26,34 @@ __all__ = ["LinkStats", "LockstepSimulator"]
 class LockstepSimulator(SimProtocol):
     def __init__(self, plant: Plant, sock: socket.socket, *, speed: float | None = None,
                  reply_timeout_s: float = 0.05, duration_s: float | None = None,
-                 truth_log=None, system_id: int = 1, log=sys.stderr, on_partner=None):
+                 truth_log=None, system_id: int = 1, log=sys.stderr, on_partner=None,
+                 token: str | None = None):
         super().__init__(plant, system_id=system_id, duration_s=duration_s, truth_log=truth_log, log=log)
         self.on_partner = on_partner        # called once the firmware is found (e.g. pin the CPU)
         self.sock = sock
         self.speed = speed                  # None: as fast as the firmware answers
         self.reply_timeout_s = reply_timeout_s
-        self.peer: tuple[str, int] | None = None
+        self.partner = SimPartner(token=token, silence_s=reply_timeout_s, say=self._say)
+
+    @property
+    def peer(self) -> tuple[str, int] | None:
+        return self.partner.addr
+
+    def _from(self, data: bytes, addr) -> list | None:
+        """The messages of the partner's datagram; None for a stranger's (counted), or for the
+        HEARTBEAT that made ``addr`` the partner (``self.peer`` is then ``addr``)."""
+        partner = self.partner
+        if addr == partner.addr:
+            partner.heard()
+            return self.parse(data, addr)
+        msgs, _nbad = sc.SimCodec.parse(data)
+        partner.consider(msgs, addr)
+        return None
 
     def wait_for_firmware(self) -> None:
+        how = "with a session token" if self.partner.token is not None else "no session token"
         self._say(f"waiting for the firmware on udp {self.sock.getsockname()[0]}:"
-                  f"{self.sock.getsockname()[1]}")
+                  f"{self.sock.getsockname()[1]} ({how})")
         self.sock.settimeout(0.2)
         while self.peer is None and not self.stop_requested:
             try:
@@ -40,10 +62,9 @@ class LockstepSimulator(SimProtocol):
                 continue
             except ConnectionResetError:
                 continue
-            msgs = self.parse(data, addr)
-            if msgs:
-                self.peer = addr
-                self._say(f"firmware at {addr[0]}:{addr[1]}; lockstep running")
+            self._from(data, addr)
+            if self.peer is not None:
+                self._say(f"firmware at {addr[0]}:{addr[1]}, sysid {self.partner.system_id}; lockstep running")
                 if self.on_partner is not None:
                     self.on_partner()
 
@@ -66,11 +87,10 @@ class LockstepSimulator(SimProtocol):
                 continue
             except (InterruptedError, ConnectionResetError):
                 continue
-            msgs = self.parse(data, addr)
-            if addr != self.peer:
-                if any(m.get_type() == "HEARTBEAT" for m in msgs):
-                    self._say(f"firmware moved to {addr[0]}:{addr[1]}")
-                    self.peer = addr
+            peer = self.peer
+            msgs = self._from(data, addr)
+            if msgs is None:
+                if self.peer != peer:           # reclaimed: the new address gets the sample now
                     sock.sendto(datagram, self.peer)
                 continue
             for msg in msgs:
@@ -134,8 +154,7 @@ class LockstepSimulator(SimProtocol):
                     break
                 except (InterruptedError, ConnectionResetError):
                     continue
-                msgs = self.parse(data, addr)
-                for msg in msgs:
+                for msg in self._from(data, addr) or ():
                     if msg.get_type() == "HIL_ACTUATOR_CONTROLS":
                         got = self.controls_from(msg, msg.time_usec)
                         if got is not None:
@@ -145,3 +164,8 @@ class LockstepSimulator(SimProtocol):
             self.plant.advance(pwm_us, armed)
             self.stats.steps += 1
         return self.stats
+
+    def summary(self, wall_s: float) -> str:
+        p = self.partner.stats
+        moves = f", the firmware moved {p.moves}x" if p.moves else ""
+        return f"{super().summary(wall_s)}, {p.line()}{moves}"

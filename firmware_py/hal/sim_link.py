@@ -39,9 +39,12 @@ class SimClock:
 
 @dataclass
 class InputStats:
-    """Bad input counted per kind; ``new`` holds kinds not yet reported (report once)."""
+    """Bad input counted per kind; ``new`` holds kinds not yet reported (report once).
+    ``events`` holds link news for the pilot (the plant lost, the plant back), each said once
+    as a warning STATUSTEXT by the firmware's next tick."""
     counts: dict[str, int] = field(default_factory=dict)
     new: list[str] = field(default_factory=list)
+    events: list[str] = field(default_factory=list)
 
     def bad(self, kind: str) -> None:
         n = self.counts.get(kind, 0) + 1
@@ -51,6 +54,10 @@ class InputStats:
 
     def take_new(self) -> list[str]:
         out, self.new = self.new, []
+        return out
+
+    def take_events(self) -> list[str]:
+        out, self.events = self.events, []
         return out
 
 
@@ -83,6 +90,7 @@ class SimEndpoint:
         self._batteries: dict[int, BatterySample] = {}
         self._last_good = {}
         self.resend: bytes | None = None          # set by on_datagram: the reply to send again
+        self.past_sample_us: int | None = None    # the last HIL_SENSOR older than ours (a restarted plant?)
 
     # ------------------------------------------------------------------ decoding
     def on_datagram(self, data: bytes) -> SensorFrame | None:
@@ -142,6 +150,7 @@ class SimEndpoint:
             return None
         if t < self._last_sensor_us:
             self.stats.bad("HIL_SENSOR from the past")
+            self.past_sample_us = t
             return None
         accel = self._sanitised("accel", (m.xacc, m.yacc, m.zacc))
         gyro = self._sanitised("gyro", (m.xgyro, m.ygyro, m.zgyro))
@@ -170,9 +179,10 @@ class SimEndpoint:
                                            self.actuator_flags)
         return self._last_reply
 
-    def heartbeat(self) -> bytes:
+    def heartbeat(self, custom_mode: int = 0) -> bytes:
+        """HEARTBEAT to the plant; ``custom_mode`` carries the session token's tag (hal/sitl.py)."""
         return self.codec.pack(sc.HEARTBEAT, mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4,
-                               0, 0, 0, 3)
+                               0, custom_mode, 0, 3)
 
     def batteries(self) -> list[BatterySample]:
         return [self._batteries[k] for k in sorted(self._batteries)]

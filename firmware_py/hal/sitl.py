@@ -4,6 +4,12 @@ The sim link speaks PX4's simulator protocol (DESIGN.md lockstep contract): the
 plant's HIL_SENSOR is the clock and every one is answered by exactly one
 HIL_ACTUATOR_CONTROLS with the same time_usec; a repeated time_usec (the plant
 resent after a loss) is answered with the last controls, without a new tick.
+
+Trust (docs/notes/sim_link_trust.md): the HEARTBEATs to the plant carry the session
+token's tag in ``custom_mode`` (quadsitl_common/sim_token.py), so a relaunched firmware
+can reclaim the link from a new port and a stranger cannot. A plant that sends nothing
+for ``PLANT_SILENCE_S`` of wall time is reported lost; the heartbeats then resume, so a
+restarted plant finds this firmware, and its return is reported too.
 """
 from __future__ import annotations
 
@@ -13,12 +19,14 @@ import time
 from typing import Sequence
 
 from quadsitl_common import sim_codec as sc
+from quadsitl_common import sim_token
 
 from ..messages import ImuSample, SensorFrame
 from .pacing import DEFAULT_SPIN_S, TickPacer
 from .sim_link import SimEndpoint
 
 HEARTBEAT_PERIOD_S = 0.5
+PLANT_SILENCE_S = 2.0       # wall time without a datagram from the plant: lost (at 400 Hz: 800 samples)
 
 
 class MonotonicTimer:
@@ -45,13 +53,23 @@ class UdpSimLink(SimEndpoint):
     """SensorInput + PwmOut over the plant's UDP sim port, in lockstep: block for the next
     HIL_SENSOR, one tick per new sample, one reply per tick."""
 
+    ticks_without_plant = False           # lockstep: no sample, no tick (so the loss is said at once)
+
     def __init__(self, plant_addr: tuple[str, int], *, bind_addr: tuple[str, int] = ("127.0.0.1", 0),
-                 system_id: int = 1, clock=None):
+                 system_id: int = 1, clock=None, token: str | None = None, say=None,
+                 silence_s: float = PLANT_SILENCE_S):
         super().__init__(system_id=system_id, clock=clock)
         self.plant_addr = plant_addr
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(bind_addr)
         self.sock.settimeout(0.2)             # once: setting it per tick costs a syscall
+        self.token = token                    # the session token, or None (hand start without one)
+        self.silence_s = silence_s
+        self._say = say                       # the process's log line (stderr), for news without a tick
+        self._port = self.sock.getsockname()[1]
+        self._heard_s = 0.0                   # monotonic time of the plant's last datagram
+        self._lost_at_s: float | None = None  # when the plant went quiet, while it is lost
+        self._told_past_us: int | None = None
 
     def _receive(self):
         """One datagram from the plant, or None after the socket's timeout; strangers are counted."""
@@ -63,16 +81,60 @@ class UdpSimLink(SimEndpoint):
             except (ConnectionResetError, InterruptedError):
                 continue
             if addr == self.plant_addr:
+                self._heard_s = time.monotonic()
                 return data
             if sc.SimCodec.parse(data)[0]:
                 self.stats.bad("datagram from a stranger on the sim link")
 
+    def heartbeat(self, custom_mode: int = 0) -> bytes:
+        """With a token, the tag for this socket's port and this wall-clock second (sim_token.py)."""
+        if self.token is not None:
+            custom_mode = sim_token.tag(self.token, self.codec.system_id, self._port, int(time.time()))
+        return super().heartbeat(custom_mode)
+
     def _announce(self, last_hb: float) -> float:
-        """HEARTBEAT to the plant until its samples arrive (lockstep contract step 1)."""
+        """HEARTBEAT to the plant until its samples arrive (lockstep contract step 1), and
+        again while it is lost."""
         if not self.connected and time.monotonic() - last_hb > HEARTBEAT_PERIOD_S:
-            self.sock.sendto(self.heartbeat(), self.plant_addr)
+            self._send(self.heartbeat())
             return time.monotonic()
         return last_hb
+
+    def _send(self, data: bytes) -> None:
+        try:
+            self.sock.sendto(data, self.plant_addr)
+        except OSError:
+            pass        # the plant is gone (ECONNREFUSED on loopback): the watch says so
+
+    # ------------------------------------------------------------------ the plant's health
+    def _tell(self, text: str, at_once: bool) -> None:
+        """News for the pilot: a warning STATUSTEXT at the next tick, or (when no tick will
+        come soon) a log line now."""
+        if at_once and self._say is not None:
+            self._say(text)
+        else:
+            self.stats.events.append(text)
+
+    def _watch(self) -> None:
+        """Say once that the plant went quiet; heartbeats resume (``connected`` False)."""
+        if self.connected and time.monotonic() - self._heard_s > self.silence_s:
+            self.connected = False
+            self._lost_at_s = self._heard_s
+            self._tell(f"sim link: no sensor data from the plant for {self.silence_s:g} s "
+                       f"(at t={self.clock.now_us() / 1e6:.3f} s); heartbeats to it resume",
+                       at_once=not self.ticks_without_plant)
+        if self.past_sample_us is not None and self._told_past_us is None:
+            self._told_past_us = self.past_sample_us
+            self._tell(f"sim link: the plant's samples start again at t={self.past_sample_us / 1e6:.3f} s, "
+                       f"before this firmware's t={self.clock.now_us() / 1e6:.3f} s (a restarted plant?): "
+                       "they are ignored; restart the firmware too", at_once=not self.ticks_without_plant)
+
+    def _back(self) -> None:
+        """A sensor frame after a loss: say how long the plant was away."""
+        if self._lost_at_s is not None:
+            gap_s = time.monotonic() - self._lost_at_s
+            self._lost_at_s = None
+            self._tell(f"sim link: sensor data from the plant again after {gap_s:.1f} s", at_once=False)
 
     # ------------------------------------------------------------------ SensorInput
     def wait_frame(self) -> SensorFrame | None:
@@ -81,17 +143,22 @@ class UdpSimLink(SimEndpoint):
             last_hb = self._announce(last_hb)
             data = self._receive()
             if data is None:
+                self._watch()
                 continue
             frame = self.on_datagram(data)
             if frame is not None:
+                if self._lost_at_s is not None:
+                    self._back()
                 return frame
             if self.resend is not None:
-                self.sock.sendto(self.resend, self.plant_addr)
+                self._send(self.resend)
+            elif self.past_sample_us is not None:
+                self._watch()
         return None
 
     # ------------------------------------------------------------------ PwmOut
     def write(self, pwm_us: Sequence[float], armed: bool) -> None:
-        self.sock.sendto(self.reply(pwm_us, armed), self.plant_addr)
+        self._send(self.reply(pwm_us, armed))
 
     def close(self) -> None:
         self.sock.close()
@@ -105,11 +172,15 @@ class UdpRealtimeSimLink(UdpSimLink):
     line, SYS_STATUS and `make bench` report."""
 
     actuator_flags = 0                        # no LOCKSTEP flag: the plant does not wait for us
+    ticks_without_plant = True                # the loop goes on: news goes out as STATUSTEXT
 
     def __init__(self, plant_addr: tuple[str, int], *, loop_rate_hz: float = 400.0,
                  bind_addr: tuple[str, int] = ("127.0.0.1", 0), system_id: int = 1,
-                 spin_s: float = DEFAULT_SPIN_S):
-        super().__init__(plant_addr, bind_addr=bind_addr, system_id=system_id, clock=WallClock())
+                 spin_s: float = DEFAULT_SPIN_S, token: str | None = None, say=None,
+                 silence_s: float = PLANT_SILENCE_S):
+        super().__init__(plant_addr, bind_addr=bind_addr, system_id=system_id, clock=WallClock(),
+                         token=token, say=say, silence_s=silence_s)
+        self._last_hb_s = 0.0
         self.pacer = TickPacer(1.0 / loop_rate_hz, spin_s=spin_s)
         self.sock.settimeout(0.0)             # never blocks: the pacer waits
         self._frame: SensorFrame | None = None
@@ -120,6 +191,8 @@ class UdpRealtimeSimLink(UdpSimLink):
             frame = self.on_datagram(data)
             if frame is not None:
                 self._frame, self._fresh = frame, True
+                if self._lost_at_s is not None:
+                    self._back()
 
     def wait_frame(self) -> SensorFrame | None:
         last_hb = 0.0
@@ -132,6 +205,9 @@ class UdpRealtimeSimLink(UdpSimLink):
             return None
         self.pacer.wait()
         self._drain()
+        if not self._fresh:                   # nothing new this tick: is the plant still there?
+            self._watch()
+            self._last_hb_s = self._announce(self._last_hb_s)
         f = self._frame
         t = self.clock.now_us()
         frame = SensorFrame(ImuSample(t, f.imu.accel_frd_m_s2, f.imu.gyro_frd_rad_s),
@@ -186,11 +262,11 @@ class UdpGcsLink:
         except OSError:
             pass    # nobody listening (ECONNREFUSED on loopback): like a radio, keep going
 
-    def receive(self) -> list[bytes]:
+    def receive(self, max_datagrams: int = 1 << 16) -> list[bytes]:
         if not self._poll.poll(0):
             return []
         out = []
-        while True:
+        while len(out) < max_datagrams:     # the rest waits in the socket (gcs/input_budget.py)
             try:
                 data, addr = self.sock.recvfrom(65535)
             except (BlockingIOError, socket.timeout):
@@ -202,6 +278,7 @@ class UdpGcsLink:
             self.partner = addr
             self._partner_seen_s = time.monotonic()
             out.append(data)
+        return out
 
     def close(self) -> None:
         self.sock.close()
