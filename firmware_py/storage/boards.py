@@ -7,14 +7,17 @@ Area plans give the bytes per slot (slot header of 16 bytes included); None = th
 the image, split in two slots, whole lines. Sizes are whole 64-byte lines so no line is
 shared by two slots. Changing a plan moves areas: it needs a new `eeprom.LAYOUT_VERSION`.
 
-mega2560 (64 + 2*320 + 2*1088 + 2*576 = 4032 of 4096 bytes):
+mega2560 (64 + 2*320 + 2*1088 + 2*64 + 2*512 = 4032 of 4096 bytes):
   params   5 lines, 304-byte payload: 43 non-default parameter records of 7 bytes (the
            table has more: not every parameter can differ from its default at once);
   gains   17 lines, 1072-byte payload: the seed's four 12-state references (1048 bytes in
            table version 2), not five (1308);
-  mission  the rest, 9 lines, 560-byte payload: 17 items of 32 bytes.
-pixhawk: params 1024 (1008-byte payload, 143 records), gains the rest (7104, 7088-byte
-payload: 27 full12 entries); it keeps missions in a separate dataman store, as PX4 does.
+  signing  1 line, 48-byte payload: the MAVLink 2 signing key and timestamp (41 bytes);
+  mission  the rest, 8 lines, 496-byte payload: 15 items of 32 bytes (layout 3 gave the
+           signing area one line of the mission's: 17 items before).
+pixhawk: params 960 (944-byte payload, 134 records: the table has 77), signing 64, gains the
+rest (7104, 7088-byte payload: 27 full12 entries); it keeps missions in a separate dataman
+store, as PX4 does.
 """
 from __future__ import annotations
 
@@ -39,11 +42,11 @@ class Board:
 MEGA2560 = Board("mega2560", code=1, storage_bytes=4096,
                  write_us_per_byte=3300,               # ATmega2560 datasheet: 3.3 ms erase + write
                  default_loop_hz=200,                  # a slower loop on the 8-bit part
-                 area_plan=(("params", 320), ("gains", 1088), ("mission", None)))
+                 area_plan=(("params", 320), ("gains", 1088), ("signing", 64), ("mission", None)))
 PIXHAWK = Board("pixhawk", code=2, storage_bytes=16384,   # the FMU's FRAM area
                 write_us_per_byte=0,                   # FRAM writes at bus speed
                 default_loop_hz=400,
-                area_plan=(("params", 1024), ("gains", None)))
+                area_plan=(("params", 960), ("signing", 64), ("gains", None)))
 
 BOARDS: dict[str, Board] = {b.name: b for b in (MEGA2560, PIXHAWK)}
 

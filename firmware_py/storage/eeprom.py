@@ -42,7 +42,8 @@ from ..hal import Storage, StorageError
 from .boards import board_named
 
 MAGIC = b"QSIT"
-LAYOUT_VERSION = 2          # 2: mega2560 params 512 -> 320, gains 896 -> 1088 bytes per slot
+LAYOUT_VERSION = 3          # 2: mega2560 params 512 -> 320, gains 896 -> 1088 bytes per slot
+                            # 3: a "signing" area (mega2560: from the mission; pixhawk: from params)
 LINE_BYTES = 64
 
 _HEADER = struct.Struct("<4sHH16sII")     # magic, version, board code, board name, size, crc
@@ -50,8 +51,9 @@ _SLOT = struct.Struct("<4sIHHI")          # tag, sequence, payload length, reser
 SLOT_HEADER_BYTES = _SLOT.size
 _ERASED_SLOT_HEADER = b"\xff" * _SLOT.size
 
-_AREA_TAGS = {"params": b"PARM", "gains": b"GAIN", "mission": b"MISN"}
-_AREA_LABELS = {"params": "parameter set", "gains": "gain table", "mission": "mission"}
+_AREA_TAGS = {"params": b"PARM", "gains": b"GAIN", "mission": b"MISN", "signing": b"SIGN"}
+_AREA_LABELS = {"params": "parameter set", "gains": "gain table", "mission": "mission",
+                "signing": "signing key"}
 
 
 class EepromError(StorageError):

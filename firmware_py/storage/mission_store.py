@@ -10,7 +10,7 @@ A record holds the MISSION_ITEM_INT fields as they came, so a download returns e
 uploaded. Records have a fixed size so the capacity is known when MISSION_COUNT arrives.
 
 - `EepromMissionStore`: the mega2560's EEPROM "mission" area (two CRC-checked copies, see
-  `eeprom.py`). 560 bytes: 17 items.
+  `eeprom.py`). 496 bytes: 15 items.
 - `DatamanStore`: the pixhawk keeps missions where PX4 does, in a dataman-like store on an emulated
   microSD card (a Storage of `dataman_bytes()`, a file next to the EEPROM image). Like PX4's
   DM_KEY_WAYPOINTS_OFFBOARD_0/1 it has two slots of `DATAMAN_ITEMS` items; a new mission is written

@@ -86,7 +86,7 @@ def test_mission_too_big_for_the_board_is_refused_and_the_old_one_kept(tmp_path,
         assert quadsitl(master, "upload", str(tmp_path / "long.csv"), "--alt", "5") == 1
         err = capsys.readouterr().err.strip().splitlines()[-1]
         assert err.startswith("quadsitl mission upload: error: vehicle refused the mission: MAV_MISSION_NO_SPACE")
-        assert "17" in err                                                     # the firmware says what fits
+        assert "15" in err                                                     # the firmware says what fits
         assert quadsitl(master, "verify", str(small)) == 0
     finally:
         run.stop()

@@ -367,8 +367,8 @@ def test_more_items_than_the_mega2560_holds_is_no_space_naming_the_limit():
     v = Vehicle(EepromMissionStore(eeprom))
     ack = one(v.exchange(v.client.mission_count_encode(1, 1, 40)), "MISSION_ACK")
     assert ack.type == M.MAV_MISSION_NO_SPACE
-    assert "Mission rejected: 40 items, the mega2560 holds 17" in v.texts
-    assert v.upload([wp(v.client, i) for i in range(17)]).type == M.MAV_MISSION_ACCEPTED
+    assert "Mission rejected: 40 items, the mega2560 holds 15" in v.texts
+    assert v.upload([wp(v.client, i) for i in range(15)]).type == M.MAV_MISSION_ACCEPTED
 
 
 def test_a_second_client_is_refused_while_an_upload_is_under_way():

@@ -17,7 +17,7 @@ from .helpers import boot, raise_power_cut
 def test_a_missing_file_boots_blank_and_is_formatted_with_empty_areas(tmp_path):
     _, ee, report = boot(tmp_path / "eeprom.bin")
     assert report.image == "blank" and report.formatted and report.set_aside_to is None
-    assert report.areas == {"params": "empty", "gains": "empty", "mission": "empty"}
+    assert report.areas == {"params": "empty", "gains": "empty", "signing": "empty", "mission": "empty"}
     _, ee, report = boot(tmp_path / "eeprom.bin")
     assert report.image == "ok" and not report.formatted
     assert set(report.areas.values()) == {"empty"}
@@ -29,7 +29,7 @@ def test_an_area_written_reads_back_after_reopening_the_file(tmp_path):
     ee.write_area("gains", b"gain bytes")
     ee.write_area("mission", b"mission bytes")
     _, ee, report = boot(tmp_path / "eeprom.bin")
-    assert report.areas == {"params": "empty", "gains": "ok", "mission": "ok"}
+    assert report.areas == {"params": "empty", "gains": "ok", "signing": "empty", "mission": "ok"}
     assert ee.read_area("gains") == b"gain bytes"
     assert ee.read_area("mission") == b"mission bytes"
 
@@ -156,7 +156,7 @@ def test_a_corrupt_area_is_reported_bad_and_the_other_areas_keep_their_data(tmp_
     path.write_bytes(bytes(image))
     _, ee, report = boot(path)
     assert report.image == "ok"
-    assert report.areas == {"params": "ok", "gains": "bad", "mission": "ok"}
+    assert report.areas == {"params": "ok", "gains": "bad", "signing": "empty", "mission": "ok"}
     assert report.bad_areas == ["gains"]
     assert ee.read_area("gains") is None
     assert ee.read_area("params") == b"param bytes"
@@ -191,10 +191,10 @@ def test_an_image_made_for_another_board_is_foreign(tmp_path, monkeypatch):
 def test_an_image_of_another_layout_version_is_foreign(tmp_path, monkeypatch):
     path = tmp_path / "eeprom.bin"
     with monkeypatch.context() as m:
-        m.setattr(eeprom_mod, "LAYOUT_VERSION", 3)
+        m.setattr(eeprom_mod, "LAYOUT_VERSION", 4)
         boot(path)
     _, _, report = boot(path)
-    assert report.image == "foreign" and "version 3" in report.reason
+    assert report.image == "foreign" and "version 4" in report.reason
 
 
 LAYOUT_1_PLAN = {"mega2560": (("params", 512), ("gains", 896), ("mission", None)),
@@ -215,7 +215,7 @@ def test_an_image_of_layout_version_1_is_kept_aside_and_the_board_starts_on_defa
     old = path.read_bytes()
     _, ee, report = boot(path, board)
     assert report.image == "foreign" and report.formatted
-    assert report.reason == "layout version 1, this firmware reads 2"
+    assert report.reason == "layout version 1, this firmware reads 3"
     assert report.set_aside_to == tmp_path / "eeprom.bin.bad-1"
     assert (tmp_path / "eeprom.bin.bad-1").read_bytes() == old
     assert set(report.areas.values()) == {"empty"}
@@ -258,8 +258,8 @@ def test_writing_an_unformatted_image_is_refused():
 
 
 def test_only_mega2560_keeps_the_mission_in_the_eeprom():
-    assert set(layout("mega2560")) == {"params", "gains", "mission"}
-    assert set(layout("pixhawk")) == {"params", "gains"}
+    assert set(layout("mega2560")) == {"params", "gains", "signing", "mission"}
+    assert set(layout("pixhawk")) == {"params", "signing", "gains"}
     ee = Eeprom(MemoryStorage(BOARDS["pixhawk"].storage_bytes), "pixhawk")
     with pytest.raises(KeyError, match="mission"):
         ee.capacity("mission")
@@ -275,22 +275,23 @@ def test_every_area_fits_its_board_on_line_boundaries():
         assert end <= row.storage_bytes
 
 
-def test_layout_version_2_offsets_never_change():
+def test_layout_version_3_offsets_never_change():
     # Moving an area without bumping LAYOUT_VERSION would misread every vehicle's EEPROM.
-    assert eeprom_mod.LAYOUT_VERSION == 2
+    assert eeprom_mod.LAYOUT_VERSION == 3
     got = {b: {n: (a.slots, a.slot_bytes) for n, a in layout(b).items()} for b in BOARDS}
     assert got == {
         "mega2560": {"params": ((64, 384), 320), "gains": ((704, 1792), 1088),
-                     "mission": ((2880, 3456), 576)},
-        "pixhawk": {"params": ((64, 1088), 1024), "gains": ((2112, 9216), 7104)},
+                     "signing": ((2880, 2944), 64), "mission": ((3008, 3520), 512)},
+        "pixhawk": {"params": ((64, 1024), 960), "signing": ((1984, 2048), 64),
+                    "gains": ((2112, 9216), 7104)},
     }
-    assert 64 + 2 * (320 + 1088 + 576) == 4032 <= BOARDS["mega2560"].storage_bytes
+    assert 64 + 2 * (320 + 1088 + 64 + 512) == 4032 <= BOARDS["mega2560"].storage_bytes
 
 
 def test_area_capacities_per_board():
     capacity = {b: {n: a.capacity for n, a in layout(b).items()} for b in BOARDS}
-    assert capacity == {"mega2560": {"params": 304, "gains": 1072, "mission": 560},
-                        "pixhawk": {"params": 1008, "gains": 7088}}
+    assert capacity == {"mega2560": {"params": 304, "gains": 1072, "signing": 48, "mission": 496},
+                        "pixhawk": {"params": 944, "signing": 48, "gains": 7088}}
 
 
 def test_write_time_is_the_boards_per_byte_time():

@@ -113,16 +113,17 @@ def test_the_seed_table_fits_the_mega2560_beside_a_full_parameter_set_and_a_miss
     values = full_parameter_set(params)
     assert len(values) == 43
     assert params.save() == 2 + 7 * 43 <= ee.capacity("params")
-    EepromMissionStore(ee).save(mission(16))
+    EepromMissionStore(ee).save(mission(14))
     entries = seed_table()
     assert store_table(ee, entries) == 1048 <= ee.capacity("gains") == 1072
     _, ee, report = boot(path)
-    assert report.image == "ok" and set(report.areas.values()) == {"ok"}
+    assert report.image == "ok" and report.areas == {"params": "ok", "gains": "ok", "signing": "empty",
+                                                     "mission": "ok"}
     assert_same_table(load_table(ee), entries)
     params = ParamStore(TABLE, ee)
     assert params.load().source == "eeprom"
     assert {name: params.get(name) for name in values} == values
-    assert len(EepromMissionStore(ee).load().items) == 16
+    assert len(EepromMissionStore(ee).load().items) == 14
 
 
 def test_five_integral_references_are_refused_on_the_mega2560_naming_both_sizes(tmp_path):

@@ -16,17 +16,17 @@ def same(a, b):
     return len(a) == len(b) and all(x.same_as(y) for x, y in zip(a, b))
 
 
-def test_the_mega2560_eeprom_holds_17_items_and_the_pixhawk_dataman_2000():
-    assert EepromMissionStore(Eeprom(MemoryStorage(BOARDS["mega2560"].storage_bytes), "mega2560")).capacity == 17
+def test_the_mega2560_eeprom_holds_15_items_and_the_pixhawk_dataman_2000():
+    assert EepromMissionStore(Eeprom(MemoryStorage(BOARDS["mega2560"].storage_bytes), "mega2560")).capacity == 15
     assert DatamanStore(MemoryStorage(dataman_bytes())).capacity == DATAMAN_ITEMS == 2000
 
 
 def test_an_eeprom_mission_reads_back_after_a_reboot(tmp_path):
     _, ee, _ = boot(tmp_path / "ee.bin", "mega2560")
-    EepromMissionStore(ee).save(mission(17))
+    EepromMissionStore(ee).save(mission(15))
     _, ee, _ = boot(tmp_path / "ee.bin", "mega2560")
     report = EepromMissionStore(ee).load()
-    assert report.status == "ok" and same(report.items, mission(17))
+    assert report.status == "ok" and same(report.items, mission(15))
     assert math.isnan(report.items[0].params[3])                # NaN yaw kept as NaN
 
 
@@ -42,8 +42,8 @@ def test_a_dataman_mission_reads_back_after_a_reboot_and_empty_is_empty(tmp_path
 def test_more_items_than_the_board_holds_are_refused_naming_both_numbers():
     store = EepromMissionStore(Eeprom(MemoryStorage(BOARDS["mega2560"].storage_bytes), "mega2560"))
     store.eeprom.format()
-    with pytest.raises(MissionStoreError, match="18 items, the mega2560 holds 17"):
-        store.save(mission(18))
+    with pytest.raises(MissionStoreError, match="16 items, the mega2560 holds 15"):
+        store.save(mission(16))
 
 
 def test_a_damaged_newest_dataman_slot_falls_back_to_the_previous_mission():

@@ -93,7 +93,7 @@ def test_every_parameter_changed_at_once_fits_the_pixhawk(tmp_path):
     params, _, _ = store_at(tmp_path / "eeprom.bin", "pixhawk")
     change(params, CHANGEABLE)
     needed = params.save()
-    assert needed == 2 + 7 * len(CHANGEABLE) <= params.eeprom.capacity("params") == 1008
+    assert needed == 2 + 7 * len(CHANGEABLE) <= params.eeprom.capacity("params") == 944
     assert all(not store_at(tmp_path / "eeprom.bin", "pixhawk")[0].is_default(p.name)
                for p in CHANGEABLE)
 

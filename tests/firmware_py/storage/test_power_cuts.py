@@ -89,7 +89,7 @@ def setup_all_areas(ee, gain_history):
     params.set("VEH_MASS", 0.7)
     params.save()
     if "mission" in ee.areas:
-        EepromMissionStore(ee).save(mission(16))
+        EepromMissionStore(ee).save(mission(14))
     for table in gain_history:
         store_table(ee, table)
 
@@ -190,7 +190,7 @@ def test_a_full_parameter_save_cut_at_any_byte_reopens_to_the_old_or_the_new_set
 
     def prepare(ee):
         if "mission" in ee.areas:
-            EepromMissionStore(ee).save(mission(16))
+            EepromMissionStore(ee).save(mission(14))
         store_table(ee, seed_table())
         for values in older[:history]:                 # the last one written is `old`
             write(ee, values)
@@ -214,11 +214,11 @@ def same_mission(a, b):
 
 
 @pytest.mark.parametrize("history, new", [
-    ([], mission(16)),
-    ([mission(17, lat0=10.0)], mission(16)),
-    ([mission(3), mission(17, lat0=10.0)], mission(16)),
-    ([mission(16, lat0=10.0), mission(16)], mission(17, lat0=20.0)),
-    ([mission(16, lat0=10.0), mission(16)], mission(1, lat0=20.0)),
+    ([], mission(14)),                  # layout 3: the mega2560 holds 15 items
+    ([mission(15, lat0=10.0)], mission(14)),
+    ([mission(3), mission(15, lat0=10.0)], mission(14)),
+    ([mission(14, lat0=10.0), mission(14)], mission(15, lat0=20.0)),
+    ([mission(14, lat0=10.0), mission(14)], mission(1, lat0=20.0)),
 ])
 def test_a_mega2560_mission_save_cut_at_any_byte_reopens_to_the_old_or_the_new_mission(
         history, new):
