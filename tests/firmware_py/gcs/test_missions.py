@@ -4,7 +4,7 @@ import math
 import pytest
 
 from firmware_py.gcs.mission_checks import SUPPORTED_COMMANDS
-from firmware_py.gcs.missions import MAX_TRIES, RETRY_TIMEOUT_US, MissionService
+from firmware_py.gcs.missions import MAX_TRIES, RETRY_TIMEOUT_US, UINT16_MAX, MissionService
 from firmware_py.gcs.services import GcsServices
 from firmware_py.navigation.commander import Commander
 from firmware_py.navigation.mission_commands import COMMANDS, DO_COMMANDS, POSITION_COMMANDS
@@ -483,3 +483,52 @@ def test_mission_current_carries_navigations_state_and_mode_and_its_reaches():
     v.nav.mission.reach(0, v.clock.t_us)
     v.tick()
     assert [m.seq for m in v.all if m.get_type() == "MISSION_ITEM_REACHED"] == [0]
+
+
+# ---------------------------------------------------------------------------- partners
+def test_a_strangers_unfinished_upload_does_not_block_another_gcs_download():
+    v = Vehicle()
+    assert v.upload(plan(v)).type == M.MAV_MISSION_ACCEPTED
+    stranger = new_codec(66, 1)
+    v.send(stranger.mission_count_encode(1, 1, 3), stranger)      # starts, never sends an item
+    v.tick()
+    out = v.exchange(v.client.mission_request_list_encode(1, 1))
+    assert one(out, "MISSION_COUNT").count == 5                     # the download is served at once
+    item = one(v.exchange(v.client.mission_request_int_encode(1, 1, 2)), "MISSION_ITEM_INT")
+    assert item.seq == 2
+
+
+def test_a_second_upload_during_an_upload_is_refused_to_its_sender_as_px4():
+    v = Vehicle()
+    first = new_codec(66, 1)
+    v.send(first.mission_count_encode(1, 1, 3), first)
+    v.tick()
+    out = v.exchange(v.client.mission_count_encode(1, 1, 2))
+    ack_ = one(out, "MISSION_ACK")
+    assert (ack_.type, ack_.target_system, ack_.target_component) == (M.MAV_MISSION_ERROR, 255, 190)
+
+
+def test_two_gcs_download_at_once_each_its_snapshot():
+    v = Vehicle()
+    v.upload(plan(v))
+    other = new_codec(66, 1)
+    v.send(other.mission_request_list_encode(1, 1), other)
+    assert one(v.tick(), "MISSION_COUNT").count == 5
+    assert one(v.exchange(v.client.mission_request_list_encode(1, 1)), "MISSION_COUNT").count == 5
+    for seq in range(5):
+        for codec in (other, v.client):
+            v.send(codec.mission_request_int_encode(1, 1, seq), codec)
+            item = one(v.tick(), "MISSION_ITEM_INT")
+            assert (item.seq, item.target_system) == (seq, codec.srcSystem)
+
+
+def test_a_mission_stored_by_one_gcs_is_announced_to_every_link_by_mission_current():
+    v = Vehicle()
+    v.upload(plan(v, n=4))
+    v.tick()
+    currents = [m for m in v.all if m.get_type() == "MISSION_CURRENT"]
+    assert currents == [] or currents[-1].total == 4
+    v.upload(plan(v, n=4))                                          # the same upload: no news to wait for
+    v.exchange(v.client.mission_clear_all_encode(1, 1))
+    currents = [m for m in v.all if m.get_type() == "MISSION_CURRENT"]
+    assert currents and currents[-1].total == UINT16_MAX
