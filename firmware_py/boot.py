@@ -10,6 +10,7 @@ import math
 
 from .control.design.entry import MODELS, GainEntry
 from .control.pwm import PwmMapper
+from .hal import StorageError
 from .model import VehicleModel
 from .storage.boards import Board
 from .storage.eeprom import AreaTooSmall, Eeprom
@@ -17,6 +18,7 @@ from .storage.gains import GainTableError, decode_table, encode_table, load_tabl
 from .storage.mission_store import DatamanStore, EepromMissionStore
 from .storage.param_table import CTRL_ISMC, TABLE
 from .storage.params import ParamStore, parse_setting
+from .storage.signing_store import SigningRecord, SigningStore, SigningStoreError
 
 
 def mount_storage(storage, board: Board, set_aside, say) -> Eeprom:
@@ -228,3 +230,27 @@ def build_missions(eeprom: Eeprom, dataman_storage, *, navigator, system_id: int
         say(f"mission: {len(missions.mission)} items loaded ({store.capacity} fit the {eeprom.board})")
     return missions
 # --- end mission store ---
+
+
+# --- MAVLink 2 signing (storage/signing_store.py, gcs/signing.py) ---
+def load_signing(eeprom: Eeprom, boot_key: bytes | None, boot_timestamp: int, say):
+    """(store, record) for the GCS services: the key in the EEPROM, or `boot_key`
+    (``--signing-key-file``) stored as SETUP_SIGNING would store it. The same key again (every
+    reboot re-reads the option) keeps the stored timestamp if it is newer."""
+    store = SigningStore(eeprom)
+    try:
+        record = store.load()
+    except SigningStoreError as exc:
+        say(f"signing key in EEPROM unreadable ({exc}); signing off")
+        record = None
+    if boot_key is not None:
+        timestamp = max(boot_timestamp, record.timestamp if record and record.key == boot_key else 0)
+        try:
+            store.save(boot_key, timestamp)
+        except (AreaTooSmall, StorageError) as exc:
+            say(f"--signing-key-file: key not stored ({exc}); signing with it until shutdown")
+        record = SigningRecord(bytes(boot_key), timestamp)
+    if record is not None:
+        say("MAVLink 2 signing on: unsigned messages are refused")
+    return store, record
+# --- end MAVLink 2 signing ---

@@ -105,6 +105,8 @@ class Router:
                 self.statustext(M.MAV_SEVERITY_WARNING, f"{inp.name} link: input over budget, dropped"[:50])
 
     def dispatch(self, ls: LinkState, msg, now: int) -> None:
+        if self.signing is not None and not self.signing.accept(ls, msg):
+            return                  # unsigned or badly signed while a key is set: counted, not answered
         name = msg.get_type()
         handler = self.handlers.get(name)
         if handler is None:
