@@ -9,7 +9,10 @@ Every ``quadsitl`` subcommand talks to a vehicle through a :class:`Link`:
 
 The link heartbeats as a GCS while it is read (so the vehicle's COM_DL_LOSS_T sees a ground
 station), picks the first autopilot it hears unless ``--target-system`` names one, and times
-out on a monotonic clock.
+out on a monotonic clock. With ``--signing-key FILE`` (64 hex characters or a passphrase, the
+same key MAVProxy's ``signing setup PASSPHRASE`` makes: quadsitl_common/signing_key.py) every
+frame it sends is MAVLink 2 signed and unsigned frames from the vehicle are ignored but
+RADIO_STATUS (MAVProxy's rule).
 """
 from __future__ import annotations
 
@@ -22,6 +25,8 @@ import time
 from pathlib import Path
 
 from pymavlink import mavutil
+
+from quadsitl_common.signing_key import SigningKeyError, read_key_file
 
 M = mavutil.mavlink
 
@@ -61,11 +66,19 @@ def add_connection_args(ap: argparse.ArgumentParser, *, reads_logs: bool = True)
                     help="our component id (default 190, MissionPlanner/QGC)")
     ap.add_argument("--target-system", type=mavlink_id(0), default=0, help="vehicle system id (default: the first heard)")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the vehicle (default 30)")
+    ap.add_argument("--signing-key", metavar="FILE", default=None,
+                    help="sign with the MAVLink 2 key in FILE (64 hex characters, or a passphrase as "
+                         "MAVProxy's `signing setup` takes it); unsigned vehicle messages are ignored")
 
 
 def result_name(result: int) -> str:
     enum = M.enums.get("MAV_RESULT", {})
     return enum[result].name if result in enum else str(result)
+
+
+def _allow_unsigned(_mav, msg_id: int) -> bool:
+    """What a signing link still hears unsigned: radio modems' reports, as MAVProxy allows."""
+    return msg_id in (M.MAVLINK_MSG_ID_RADIO_STATUS, M.MAVLINK_MSG_ID_RADIO)
 
 
 def is_autopilot_heartbeat(msg) -> bool:
@@ -86,10 +99,16 @@ class Link:
         self._last_hb = 0.0
         self.last_text = ""                 # the last whole STATUSTEXT (MAVLink 2 chunks joined)
         self._chunks: dict[int, list[str]] = {}
+        self.signed = False                 # MAVLink 2 signing on (`sign_with`)
+
+    def sign_with(self, key: bytes) -> None:
+        """Sign every frame sent with `key` (32 bytes) and hear the vehicle only signed."""
+        self.conn.setup_signing(bytes(key), sign_outgoing=True, allow_unsigned_callback=_allow_unsigned)
+        self.signed = True
 
     @classmethod
     def open(cls, master: str = DEFAULT_MASTER, *, source_system: int = 255, source_component: int = 190,
-             target_system: int = 0, timeout_s: float = 30.0) -> "Link":
+             target_system: int = 0, timeout_s: float = 30.0, signing_key: bytes | None = None) -> "Link":
         kinds = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:", "serial:", "/dev/")
         if not master.startswith(kinds) and ":" not in master and not Path(master).exists():
             raise LinkError(f"cannot open {master!r}: no such file (a log), and not a connection string "
@@ -107,12 +126,21 @@ class Link:
                                                   autoreconnect=True)
         except Exception as exc:  # pymavlink raises OSError, ValueError, ... for a bad string
             raise LinkError(f"cannot open {master!r}: {exc}") from exc
-        return cls(conn, target_system=target_system, timeout_s=timeout_s)
+        link = cls(conn, target_system=target_system, timeout_s=timeout_s)
+        if signing_key is not None:
+            link.sign_with(signing_key)
+        return link
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> "Link":
+        key = None
+        if args.signing_key:
+            try:
+                key = read_key_file(args.signing_key)
+            except SigningKeyError as exc:
+                raise LinkError(str(exc)) from None
         return cls.open(args.master, source_system=args.source_system, source_component=args.source_component,
-                        target_system=args.target_system, timeout_s=args.timeout)
+                        target_system=args.target_system, timeout_s=args.timeout, signing_key=key)
 
     def close(self) -> None:
         self.conn.close()
@@ -231,7 +259,8 @@ class Link:
             self.last["HEARTBEAT"] = msg
             return msg
         who = f"system {self.target_system}" if self.target_system else "any autopilot"
-        raise LinkTimeout(f"no heartbeat from {who} within {timeout_s:g} s")
+        hint = " (signing on: a vehicle without this key, or signing off, is not heard)" if self.signed else ""
+        raise LinkTimeout(f"no heartbeat from {who} within {timeout_s:g} s{hint}")
 
     # -- commands --------------------------------------------------------------------------
     def command(self, command: int, *params: float, timeout_s: float = 5.0, retries: int = 3,

@@ -64,3 +64,17 @@ def test_tcp_connect_retries_print_nothing(capsys):
 def test_an_unknown_connection_type_is_named():
     with pytest.raises(LinkError, match="unknown connection type 'bogus:'"):
         Link.open("bogus:1:2")
+
+
+def test_a_signing_key_file_signs_what_the_link_sends(tmp_path):
+    key_file = tmp_path / "key"
+    key_file.write_text("passphrase\n")
+    ap = argparse.ArgumentParser()
+    add_connection_args(ap)
+    args = ap.parse_args(["--master", "udpout:127.0.0.1:9", "--signing-key", str(key_file)])
+    with Link.from_args(args) as link:
+        assert link.signed and link.mav.signing.sign_outgoing
+        assert link.mav.heartbeat_encode(6, 8, 0, 0, 4).pack(link.mav)[2] & 1      # the signed flag
+    args = ap.parse_args(["--master", "udpout:127.0.0.1:9", "--signing-key", str(tmp_path / "none")])
+    with pytest.raises(LinkError, match="signing key file"):
+        Link.from_args(args)
