@@ -100,6 +100,7 @@ class Link:
         self.last_text = ""                 # the last whole STATUSTEXT (MAVLink 2 chunks joined)
         self._chunks: dict[int, list[str]] = {}
         self.signed = False                 # MAVLink 2 signing on (`sign_with`)
+        self.heard_signed = False           # the vehicle signs: it ignores us unless we sign too
 
     def sign_with(self, key: bytes) -> None:
         """Sign every frame sent with `key` (32 bytes) and hear the vehicle only signed."""
@@ -189,6 +190,8 @@ class Link:
                 continue
             if self.target_system and msg.get_srcSystem() != self.target_system:
                 continue
+            if not self.signed and msg.get_header().incompat_flags & M.MAVLINK_IFLAG_SIGNED:
+                self.heard_signed = True
             self.last[msg.get_type()] = msg
             if msg.get_type() == "STATUSTEXT":
                 self._join_text(msg)
@@ -227,7 +230,13 @@ class Link:
                 return msg
             if msg is None and self.is_log and self.conn_exhausted():
                 break
-        raise LinkTimeout(f"timed out after {timeout_s:g} s waiting for {what}")
+        raise LinkTimeout(f"timed out after {timeout_s:g} s waiting for {what}{self.signing_hint()}")
+
+    def signing_hint(self) -> str:
+        """Why a signing vehicle may not have answered (empty when that is not the reason)."""
+        if self.heard_signed and not self.signed:
+            return " (the vehicle signs its messages and ignores unsigned ones: give --signing-key FILE)"
+        return ""
 
     def conn_exhausted(self) -> bool:
         f = getattr(self.conn, "f", None)
@@ -288,7 +297,7 @@ class Link:
                     deadline = time.monotonic() + timeout_s
                     continue
                 return ack
-        raise LinkTimeout(f"no COMMAND_ACK for command {command} after {retries} tries")
+        raise LinkTimeout(f"no COMMAND_ACK for command {command} after {retries} tries{self.signing_hint()}")
 
     def command_ok(self, command: int, *params: float, what: str = "", **kw):
         """:meth:`command`, raising LinkError with the vehicle's reason when it is not ACCEPTED."""

@@ -44,6 +44,9 @@ def add_fleet_args(ap, *, count: bool = True) -> None:
     ap.add_argument("--no-pin", action="store_true", help="let the OS place the processes")
     ap.add_argument("--plant-arg", action="append", default=[], help="extra plant option (repeatable)")
     ap.add_argument("--firmware-arg", action="append", default=[], help="extra firmware option (repeatable)")
+    ap.add_argument("--signing-key", type=_signing_key, default=None, metavar="FILE",
+                    help="MAVLink 2 signing key of every vehicle (64 hex characters or a MAVProxy "
+                         "passphrase): the firmware's --signing-key-file; tools then need --signing-key")
     ap.add_argument("--sim-port-base", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--gcs-port-base", type=int, default=None, help="GCS port of the first vehicle (default 14550 + instance)")
     ap.add_argument("--api-port-base", type=int, default=None, help="API port of the first vehicle (default 14540 + instance)")
@@ -76,6 +79,15 @@ def _airframe(text: str) -> str:
     return text
 
 
+def _signing_key(text: str) -> str:
+    from quadsitl_common.signing_key import SigningKeyError, read_key_file
+    try:
+        read_key_file(text)
+    except SigningKeyError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return str(Path(text).resolve())           # the firmware runs in the workdir
+
+
 def _speed(text: str) -> str:
     plant_options.speed(text)
     return text
@@ -87,8 +99,12 @@ def fleet_options(args, *, default_speed: str, workdir: str = "sitl-run") -> Fle
                         board=args.board, controller=args.controller, seed=args.seed, wind=args.wind,
                         workdir=Path(args.workdir or workdir), wipe=args.wipe, pin=not args.no_pin,
                         params=list(args.param), plant_args=list(args.plant_arg),
-                        firmware_args=list(args.firmware_arg), sim_port_base=args.sim_port_base,
+                        firmware_args=list(args.firmware_arg) + _signing_args(args), sim_port_base=args.sim_port_base,
                         gcs_port_base=args.gcs_port_base, api_port_base=args.api_port_base)
+
+
+def _signing_args(args) -> list[str]:
+    return ["--signing-key-file", args.signing_key] if args.signing_key else []
 
 
 def run_sitl(args) -> int:
