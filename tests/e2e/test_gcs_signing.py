@@ -180,3 +180,43 @@ def test_quadsitl_sitl_signing_key_becomes_the_firmwares_option(tmp_path):
     key_file.write_text("two words")
     with pytest.raises(SystemExit):
         ap.parse_args(["--signing-key", str(key_file)])
+
+
+@pytest.mark.slow
+def test_mavproxy_signing_setup_then_flies_a_mission_signed(tmp_path):
+    pytest.importorskip("MAVProxy")
+    pytest.importorskip("serial")
+    from tests.e2e import test_gcs_mavproxy as mavproxy
+    if mavproxy.MAVPROXY is None:
+        pytest.skip("mavproxy.py not installed")
+    wpl = tmp_path / "mission.txt"
+    write_wpl(wpl)
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="1")
+    api = GroundStation(run.api_port, target_system=run.instance + 1)
+    api.sign_with(KEY)                                    # hears the vehicle only once it signs
+    mp = mavproxy.MavProxy(tmp_path, run.gcs_port)
+    try:
+        mp.expect("parameters", timeout_s=60)             # the link is up (unsigned so far)
+        mp.send("module load signing")                    # not among the test's headless modules
+        mp.expect("Loaded module signing", timeout_s=10)
+        mp.send(f"signing setup {PASSPHRASE}")
+        mp.expect("Setup signing key", timeout_s=10)
+        api.wait_heartbeat(30)                            # signed with the passphrase's key
+        mp.send(f"wp load {wpl}")
+        mp.expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED", timeout_s=30)
+        deadline = time.monotonic() + 60
+        while True:
+            mp.send("arm throttle")
+            ack = mp.expect("Got COMMAND_ACK: COMPONENT_ARM_DISARM", timeout_s=10)
+            if ack.rstrip().endswith("ACCEPTED"):
+                break
+            assert time.monotonic() < deadline, "vehicle never armed:\n" + "\n".join(mp.lines[-40:])
+            time.sleep(1.0)
+        mp.send("long DO_SET_MODE 1 4 4")                 # AUTO.MISSION (`mode MISSION` is broken for PX4)
+        mp.expect("Got COMMAND_ACK: DO_SET_MODE: ACCEPTED", timeout_s=10)
+        api.wait(lambda m: m.seq == len(MISSION) - 1, "MISSION_ITEM_REACHED", 120, "the last item")
+        api.wait_disarmed(120)
+    finally:
+        mp.close()
+        api.close()
+        run.stop()
