@@ -6,7 +6,10 @@ second) once slowed the lockstep to 0.18x real time: parsing costs ~12 us a mess
 a kB of junk in pymavlink, and every request was answered. So, per link and per tick, at most
 `MESSAGES_PER_TICK` messages and `BYTES_PER_TICK` bytes are parsed; what arrives beyond that
 waits in a short backlog (a burst, such as MAVProxy's ``param load``, is handled a few ticks
-later) and what does not fit the backlog is dropped unparsed and counted. Requests that are
+later) and what does not fit the backlog is dropped unparsed and counted. The backlog is shared
+fairly: a sender (the system and component id read from the frame header, without parsing)
+holds at most `SENDER_BACKLOG` places, so one flooding client cannot crowd out the ground
+station's HEARTBEAT (its loss would trigger the data-link-loss failsafe). Requests that are
 answered (commands, parameter and mission requests) take tokens from a bucket per sender
 (link, system id, component id) and one per link, one token per reply they cause, so the
 replies stay a small, set share of the link whoever floods it; a request without tokens is
@@ -21,6 +24,7 @@ MESSAGES_PER_TICK = 16     # x ~30 us (parse + handler) ~ 0.5 ms of the 2.5 ms t
 BYTES_PER_TICK = 2048      # junk parses at ~0.2 ms a kB: at most ~0.45 ms a link a tick
 MAX_DATAGRAM_BYTES = BYTES_PER_TICK   # a bigger datagram never fits a tick: dropped unparsed
 BACKLOG_DATAGRAMS = 128    # ~8 ticks of budget: bursts wait, floods are cut (20 ms latency at most)
+SENDER_BACKLOG = 96        # places one sender may hold: a `param load` burst (77) fits, a quarter stays for others
 READ_PER_TICK = 256        # datagrams taken from the socket a tick, so the reads are bounded too
 SENDER_REPLIES_PER_S = 100.0   # a client's request replies, sustained; PX4 streams ~50 messages/s
 SENDER_BURST = 200.0       # a parameter list (77) and a re-read of every one fit in one burst
@@ -35,7 +39,8 @@ class LinkInput:
 
     def __init__(self, name: str):
         self.name = name
-        self.backlog: deque[bytes] = deque()
+        self.backlog: deque[tuple[bytes, int]] = deque()   # (datagram, sender key)
+        self._held: dict[int, int] = {}     # sender key -> places it holds in the backlog
         self.received = 0                   # datagrams read from the link
         self.dropped = 0                    # datagrams dropped unparsed (backlog full or too big)
         self.dropped_bytes = 0
@@ -52,10 +57,14 @@ class LinkInput:
             if len(data) > MAX_DATAGRAM_BYTES:
                 self.oversized += 1
                 self._drop(data)
-            elif len(self.backlog) >= BACKLOG_DATAGRAMS:
-                self._drop(data)
             else:
-                self.backlog.append(data)
+                key = sender_key(data)
+                held = self._held.get(key, 0)
+                if len(self.backlog) >= BACKLOG_DATAGRAMS or held >= SENDER_BACKLOG:
+                    self._drop(data)
+                else:
+                    self._held[key] = held + 1
+                    self.backlog.append((data, key))
         start, rx0, drop0 = self._window
         if now_us - start >= RATE_WINDOW_US:
             rx = self.received - rx0
@@ -69,9 +78,14 @@ class LinkInput:
     def next_datagram(self) -> bytes | None:
         """The next datagram to parse within this tick's budget, or None (the rest waits)."""
         backlog = self.backlog
-        if not backlog or self._messages_left <= 0 or len(backlog[0]) > self._bytes_left:
+        if not backlog or self._messages_left <= 0 or len(backlog[0][0]) > self._bytes_left:
             return None
-        data = backlog.popleft()
+        data, key = backlog.popleft()
+        left = self._held[key] - 1
+        if left:
+            self._held[key] = left
+        else:
+            del self._held[key]
         self._bytes_left -= len(data)
         return data
 
@@ -82,6 +96,16 @@ class LinkInput:
     def _drop(self, data: bytes) -> None:
         self.dropped += 1
         self.dropped_bytes += len(data)
+
+
+def sender_key(data: bytes) -> int:
+    """(system id << 8 | component id) from a MAVLink 2 or 1 header, read without parsing;
+    -1 for anything else (junk shares one sender's places)."""
+    if len(data) >= 7 and data[0] == 0xFD:
+        return data[5] << 8 | data[6]
+    if len(data) >= 5 and data[0] == 0xFE:
+        return data[3] << 8 | data[4]
+    return -1
 
 
 class _Bucket:

@@ -155,6 +155,8 @@ def run_flood(tmp_path, make_datagrams, *, rate_hz: float, duration_s: float, sp
                     replies += 1
                 except (BlockingIOError, OSError):
                     break
+            if now - gcs._last_hb >= 1.0:
+                gcs.heartbeat()             # as QGC: without it the data-link-loss failsafe lands the vehicle
             while (m := gcs.conn.recv_match(blocking=False)) is not None:
                 if m.get_srcSystem() != sysid:
                     continue

@@ -21,7 +21,7 @@ def test_a_flood_is_handled_within_the_budget_and_the_rest_counted():
     assert len(of_type(out, "COMMAND_ACK")) <= ib.MESSAGES_PER_TICK
     inp = b.gcs.links[0].input
     assert inp.received == min(n, ib.READ_PER_TICK)
-    assert inp.dropped == inp.received - ib.BACKLOG_DATAGRAMS       # the backlog waits, the rest is cut
+    assert inp.dropped == inp.received - ib.SENDER_BACKLOG          # one sender: its places wait, the rest is cut
     assert "gcs link: input over budget, dropped" in [t.text for t in of_type(out, "STATUSTEXT")]
     report = b.gcs.bad
     assert report["gcs: datagrams dropped over the input budget"] == inp.dropped
@@ -29,7 +29,7 @@ def test_a_flood_is_handled_within_the_budget_and_the_rest_counted():
 
 def test_a_burst_within_the_backlog_is_all_answered_a_few_ticks_later():
     b = Bench()
-    names = [row.name for row in (b.params.by_index(i)[0] for i in range(40))]
+    names = [row.name for row in (b.params.by_index(i)[0] for i in range(b.params.count))]   # a `param load`
     flood(b, [b.client.param_request_read_encode(1, 1, name.encode(), -1) for name in names])
     values = []
     for _ in range(10):
@@ -129,3 +129,16 @@ def test_link_input_drop_rate_is_over_the_last_window():
             if inp._messages_left <= 16 - 5:
                 break
     assert 0.4 <= inp.drop_rate <= 0.6
+
+
+def test_a_flooding_sender_cannot_crowd_the_ground_station_out_of_the_backlog():
+    b = Bench()
+    flooder = new_codec(7, 1)
+    for _ in range(50):
+        b.links[0].inbox += [flooder.param_request_list_encode(1, 1).pack(flooder) for _ in range(50)]
+        b.links[0].inbox.append(b.client.heartbeat_encode(M.MAV_TYPE_GCS, 8, 0, 0, 0).pack(b.client))
+        b.tick()
+    for _ in range(ib.BACKLOG_DATAGRAMS // ib.MESSAGES_PER_TICK):
+        b.tick()                             # the last ones waited behind the flooder's places
+    assert len(b.commander.heartbeats) == 50          # every GCS heartbeat got through
+    assert b.gcs.links[0].input.dropped > 1000
