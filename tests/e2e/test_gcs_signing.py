@@ -220,3 +220,34 @@ def test_mavproxy_signing_setup_then_flies_a_mission_signed(tmp_path):
         mp.close()
         api.close()
         run.stop()
+
+
+def test_the_key_survives_a_relaunch_and_a_wipe_clears_it(tmp_path):
+    eeprom = tmp_path / "eeprom.bin"
+
+    def vehicle(*args):
+        run = Sitl(tmp_path, firmware_args=list(args), eeprom=eeprom)
+        gcs = GroundStation(run.gcs_port, target_system=run.instance + 1)
+        gcs.wait_heartbeat()
+        return run, gcs
+
+    run, gcs = vehicle("--wipe")
+    try:
+        gcs.mav.setup_signing_send(gcs.target, 1, list(KEY), timestamp_from_unix_s(time.time()))
+        gcs.wait(lambda m: "signing on" in m.text, "STATUSTEXT", 10, "signing on")
+    finally:
+        gcs.close()
+        run.stop()
+    run, gcs = vehicle()                                   # a new process on the same EEPROM
+    try:
+        assert refused(gcs, 0)
+    finally:
+        gcs.close()
+        run.stop()
+    assert "MAVLink 2 signing on" in run.log_text()
+    run, gcs = vehicle("--wipe")
+    try:
+        assert not refused(gcs, 0)                         # answered: no key any more
+    finally:
+        gcs.close()
+        run.stop()
