@@ -222,6 +222,7 @@ def test_mavproxy_signing_setup_then_flies_a_mission_signed(tmp_path):
         run.stop()
 
 
+@pytest.mark.slow
 def test_the_key_survives_a_relaunch_and_a_wipe_clears_it(tmp_path):
     eeprom = tmp_path / "eeprom.bin"
 
