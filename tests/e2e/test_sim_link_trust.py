@@ -84,7 +84,6 @@ def hover(tmp_path, name, attack: bool):
     return truth_log.load(run.truth_path), run.log_text()
 
 
-@pytest.mark.slow
 def test_a_hijacker_on_the_sim_port_changes_nothing_and_is_counted(tmp_path):
     clean, _ = hover(tmp_path, "clean", attack=False)
     attacked, log = hover(tmp_path, "attacked", attack=True)
