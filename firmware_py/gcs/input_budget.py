@@ -20,10 +20,10 @@ from __future__ import annotations
 
 from collections import deque
 
-MESSAGES_PER_TICK = 16     # x ~30 us (parse + handler) ~ 0.5 ms of the 2.5 ms tick; 6400 a second at 400 Hz
+MESSAGES_PER_TICK = 8      # x ~25 us (parse + handler) ~ 0.2 ms of the 2.5 ms tick; 3200 a second at 400 Hz
 BYTES_PER_TICK = 2048      # junk parses at ~0.2 ms a kB: at most ~0.45 ms a link a tick
 MAX_DATAGRAM_BYTES = BYTES_PER_TICK   # a bigger datagram never fits a tick: dropped unparsed
-BACKLOG_DATAGRAMS = 128    # ~8 ticks of budget: bursts wait, floods are cut (20 ms latency at most)
+BACKLOG_DATAGRAMS = 128    # 16 ticks of budget: bursts wait, floods are cut (40 ms latency at most)
 SENDER_BACKLOG = 96        # places one sender may hold: a `param load` burst (77) fits, a quarter stays for others
 READ_PER_TICK = 256        # datagrams taken from the socket a tick, so the reads are bounded too
 SENDER_REPLIES_PER_S = 100.0   # a client's request replies, sustained; PX4 streams ~50 messages/s

@@ -52,18 +52,19 @@ def test_bytes_are_budgeted_too_and_a_huge_datagram_is_dropped_unparsed():
 def test_commands_from_one_sender_are_limited_and_another_sender_still_answered():
     b = Bench()
     flooder, other = new_codec(7, 1), new_codec(255, 190)
-    acks = 0
-    for _ in range(100):                            # 100 ticks = 0.25 s at 16 commands a tick
+    acks = others = 0
+    ticks = 400                                     # 1 s
+    for k in range(ticks):
         b.links[0].inbox += [flooder.command_long_encode(1, 1, 31999, 0, *[math.nan] * 7).pack(flooder)
                              for _ in range(ib.MESSAGES_PER_TICK - 1)]
-        b.links[0].inbox.append(other.command_long_encode(1, 1, 31998, 0, *[math.nan] * 7).pack(other))
+        if k % 10 == 0:                             # a ground station's 40 commands a second
+            b.links[0].inbox.append(other.command_long_encode(1, 1, 31998, 0, *[math.nan] * 7).pack(other))
         out = b.tick()
         acks += sum(1 for m in of_type(out, "COMMAND_ACK") if m.command == 31999)
-    budget = ib.SENDER_BURST + 0.25 * ib.SENDER_REPLIES_PER_S
-    assert acks <= budget + 1
-    assert b.gcs.links[0].input.limited > 1000
-    b.links[0].inbox.append(other.command_long_encode(1, 1, 31997, 0, *[math.nan] * 7).pack(other))
-    assert [m.command for m in of_type(b.tick(), "COMMAND_ACK")] == [31997]
+        others += sum(1 for m in of_type(out, "COMMAND_ACK") if m.command == 31998)
+    assert acks <= ib.SENDER_BURST + ib.SENDER_REPLIES_PER_S * ticks * TICK_US / 1e6 + 1
+    assert others == ticks // 10                    # every one of them answered
+    assert b.gcs.links[0].input.limited > 2000
 
 
 def test_many_made_up_senders_meet_the_links_bucket():
@@ -98,16 +99,16 @@ def test_lists_from_a_flooding_sender_stay_within_its_reply_share():
 def test_sys_status_reports_the_drop_rate_and_the_errors():
     b = Bench(streams=True)
     for _ in range(int(1.2e6 / TICK_US)):
-        flood(b, [b.client.heartbeat_encode(M.MAV_TYPE_GCS, 8, 0, 0, 0) for _ in range(32)])
+        flood(b, [b.client.heartbeat_encode(M.MAV_TYPE_GCS, 8, 0, 0, 0) for _ in range(2 * ib.MESSAGES_PER_TICK)])
         out = b.tick()
     for _ in range(int(1e6 / TICK_US)):
-        flood(b, [b.client.heartbeat_encode(M.MAV_TYPE_GCS, 8, 0, 0, 0) for _ in range(32)])
+        flood(b, [b.client.heartbeat_encode(M.MAV_TYPE_GCS, 8, 0, 0, 0) for _ in range(2 * ib.MESSAGES_PER_TICK)])
         out = b.tick()
         status = of_type(out, "SYS_STATUS")
         if status:
             break
     (s,) = status
-    assert 4000 <= s.drop_rate_comm <= 6000             # 16 of 32 a tick handled: half dropped
+    assert 4000 <= s.drop_rate_comm <= 6000             # twice the budget a tick: half dropped
     assert s.errors_comm == b.gcs.links[0].input.dropped % 65536
 
 
@@ -121,14 +122,13 @@ def test_link_input_drop_rate_is_over_the_last_window():
         def receive(self, max_datagrams):
             return [b"x"] * min(self.n, max_datagrams)
     inp.fill(Link(0), 0)
-    for t in range(1, 401):
+    for t in range(1, 801):                         # 2 s: the backlog fills in the first
         inp.fill(Link(10), t * TICK_US)
         inp.begin_tick()
-        while inp.next_datagram() is not None:
-            inp.spent(1)
-            if inp._messages_left <= 16 - 5:
-                break
-    assert 0.4 <= inp.drop_rate <= 0.6
+        for _ in range(5):                          # 5 of the 10 a tick handled
+            if inp.next_datagram() is not None:
+                inp.spent(1)
+    assert 0.4 <= inp.drop_rate <= 0.6              # once the backlog is full, half is dropped
 
 
 def test_a_flooding_sender_cannot_crowd_the_ground_station_out_of_the_backlog():
