@@ -82,22 +82,27 @@ def test_bad_input_on_sim_and_gcs_links_is_counted_and_never_crashes(tmp_path):
                             math.nan, math.nan, math.inf)
         g.param_set_send(192, 1, b"MPC_XY_VEL_MAX", math.nan, M.MAV_PARAM_TYPE_REAL32)
         g.param_set_send(192, 1, b"NO_SUCH_PARAM", 1.0, M.MAV_PARAM_TYPE_REAL32)
+        g.param_set_send(192, 1, b"\xff\xfeBAD\x1b[2J\x07NAME", 1.0, M.MAV_PARAM_TYPE_REAL32)   # raw bytes
         g.param_request_read_send(192, 1, b"", 9999)
         g.mission_count_send(192, 1, 3)                                                     # no service yet
         for k in range(400, 600):
             plant.t_us = k * 2500
             plant.step()
         assert fw.poll() is None
-        acks = []
+        acks, texts = [], []
         deadline = time.monotonic() + 5
         while time.monotonic() < deadline:
-            m = gcs.recv(["COMMAND_ACK", "PARAM_VALUE"], timeout_s=0.5)
+            m = gcs.recv(["COMMAND_ACK", "PARAM_VALUE", "STATUSTEXT"], timeout_s=0.5)
             if m is not None:
-                acks.append(m)
-            if len(acks) >= 3:
+                (texts if m.get_type() == "STATUSTEXT" else acks).append(m)
+            if len(acks) >= 3 and any("BAD" in t.text for t in texts):
                 break
         kinds = {(m.get_type(), getattr(m, "command", None), getattr(m, "result", None)) for m in acks}
         assert ("COMMAND_ACK", 31999, M.MAV_RESULT_UNSUPPORTED) in kinds
+        # the raw name is quoted escaped, in one STATUSTEXT (gcs/texts.py)
+        quoted = [t for t in texts if "BAD" in t.text]
+        assert quoted and quoted[0].text.startswith("[pm] unknown param: \\xff\\xfeBAD\\x1b[2J")
+        assert len(quoted[0].text.encode()) <= 50 and quoted[0].id == 0
         echo = [m for m in acks if m.get_type() == "PARAM_VALUE"]
         assert echo and echo[0].param_value == 4.0                 # NaN refused, old value echoed
     finally:
