@@ -13,11 +13,10 @@ with an ACK code that says what is wrong, plus a STATUSTEXT. The mission in forc
 when the last item is accepted and stored. Only MAV_MISSION_TYPE_MISSION is kept: fence and rally uploads
 are refused with UNSUPPORTED, their downloads answered with COUNT 0.
 
-Partners: one upload at a time, as PX4 (a second client's MISSION_COUNT during an upload is
-answered MISSION_ACK ERROR, to that client), but downloads are per client (link, system id,
-component id), each of the mission as it was when it asked, so neither another client's download
-nor a stranger's unfinished upload blocks a GCS's download (PX4 ignores the request while busy).
-A mission another client stored is announced on every link by MISSION_CURRENT (its new total).
+Partners: one upload at a time (PX4: another client's MISSION_COUNT meanwhile gets MISSION_ACK
+ERROR), but a download per client (link, sysid, compid), of the mission as it was when asked: no
+other transfer blocks it (PX4 ignores it while busy). A stored mission is announced on every link
+by MISSION_CURRENT (its new total).
 
 Where PX4 is stricter, lossy links win (each deviation is marked "PX4:"): a download answers a
 request for any seq (PX4 aborts on one that is neither the next nor the last), a repeated
