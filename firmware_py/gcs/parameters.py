@@ -74,8 +74,12 @@ class ParameterService:
             return
         if not self.router.allow(ls, msg, now, self.params.count):
             return
-        self._listing.add(ls)
-        self._queue.extend((ls, i) for i in range(self.params.count))
+        self._start_list(ls)
+
+    def _start_list(self, ls: LinkState) -> None:
+        if ls not in self._listing:
+            self._listing.add(ls)
+            self._queue.extend((ls, i) for i in range(self.params.count))
 
     def handle_param_request_read(self, ls: LinkState, msg, now: int) -> None:
         if not self.router.for_our_component(msg):
@@ -158,4 +162,9 @@ class ParameterService:
         except (EepromError, OSError, ValueError, struct.error) as exc:
             return CommandResult(Outcome.FAILED, f"Parameter storage failed: {exc}")   # full or failing
         self.router.statustext(M.MAV_SEVERITY_INFO, STORAGE_TEXT[action])
+        if action != 1.0:
+            # every value may have changed: every link gets the list, as PX4 sends the changed
+            # ones to all, so no GCS keeps a stale cache
+            for link in self.router.links:
+                self._start_list(link)
         return CommandResult(Outcome.ACCEPTED)

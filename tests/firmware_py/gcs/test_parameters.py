@@ -140,3 +140,20 @@ def test_an_eeprom_write_that_takes_time_is_acked_in_progress_then_accepted():
 def test_fram_writes_are_acked_accepted_at_once(b):
     b.params.set("MIS_TAKEOFF_ALT", 7.0)
     assert ack(b.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1), 245).result == M.MAV_RESULT_ACCEPTED
+
+
+def test_a_reset_to_defaults_announces_every_value_on_every_link(b):
+    b.send(b.client.param_set_encode(1, 1, b"MPC_XY_VEL_MAX", 3.0, M.MAV_PARAM_TYPE_REAL32))
+    b.tick()
+    b.send(b.client.command_long_encode(1, 1, M.MAV_CMD_PREFLIGHT_STORAGE, 0, 2, 0, 0, 0, 0, 0, 0))
+    seen = {0: [], 1: []}
+    for _ in range(20):
+        b.clock.t_us += 2500
+        for lk in b.links:
+            lk.sent.clear()
+        b.gcs.update()
+        for k, lk in enumerate(b.links):
+            seen[k] += [m for d in lk.sent for m in b.rx.parse_buffer(d) or [] if m.get_type() == "PARAM_VALUE"]
+    for k in (0, 1):                                   # the other link's GCS learns the defaults too
+        assert len({v.param_index for v in seen[k]}) == b.params.count
+        assert [v.param_value for v in seen[k] if v.param_id == "MPC_XY_VEL_MAX"] == [4.0]
