@@ -18,7 +18,7 @@ sys.path.insert(0, str(ROOT))
 from tests.e2e.test_gcs_flood import fanout_datagrams, fuzz_datagrams, run_flood  # noqa: E402
 
 FLOOD_HZ, FLOOD_S = 20_000, 30.0
-FUZZ_N, FUZZ_HZ = 100_000, 4_000
+FUZZ_N, FUZZ_HZ = 100_000, 2_500     # ~6 a tick: nearly all within the input budget, so all are parsed
 
 
 def line(name: str, r) -> None:
