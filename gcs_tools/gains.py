@@ -43,6 +43,7 @@ from firmware_py.storage.params import ParamStore
 from sitl_plant import airframes
 
 from . import gains_format as fmt
+from .file_limits import GAINS_FILE_MAX_BYTES, read_bytes_limited
 from .gains_vehicle import VehicleChoiceError, vehicle_for
 from .link import Link, LinkError, add_connection_args
 
@@ -101,7 +102,9 @@ def run_design(args) -> int:
     if args.append is not None:
         # a table built from several designs: the entries of FILE first, then these
         try:
-            entries = decode_table(args.append.read_bytes()) + entries
+            entries = decode_table(read_bytes_limited(
+                args.append, GAINS_FILE_MAX_BYTES, "gain table file",
+                lambda reason: _Fail(f"--append {args.append}: {reason}"))) + entries
         except OSError as exc:
             raise _Fail(f"--append {args.append}: {exc.strerror}") from None
         except GainTableError as exc:

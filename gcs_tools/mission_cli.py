@@ -20,6 +20,7 @@ from pathlib import Path
 from gcs_tools import mission_client as mc
 from gcs_tools import mission_files as mf
 from gcs_tools import mission_plan, mission_wpl
+from gcs_tools.file_limits import MISSION_FILE_MAX_BYTES, FileTooLarge, read_bytes_limited
 from gcs_tools.link import Link, LinkError, add_connection_args
 from gcs_tools.mission_model import MissionFileError, diff_missions, validate_mission
 
@@ -98,8 +99,9 @@ def _fail(cmd: str, message: str) -> int:
 def _read(cmd: str, args):
     """The checked mission in ``args.file``; (None, exit code) after reporting a bad file."""
     try:
-        kind = mf.detect_format(args.file.read_text(encoding="utf-8-sig", errors="replace"))
-    except OSError:
+        text = read_bytes_limited(args.file, MISSION_FILE_MAX_BYTES, "mission file")
+        kind = mf.detect_format(text.decode("utf-8-sig", errors="replace"))
+    except (OSError, FileTooLarge):
         kind = None                                # read_mission reports it
     if args.alt is not None and kind in ("wpl", "plan"):
         print(f"quadsitl mission {cmd}: note: --alt ignored, {args.file} has its own altitudes", file=sys.stderr)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from pymavlink import mavutil
 
+from .file_limits import TLOG_MAX_BYTES, check_size
 from .flightlog import Event, FlightLog, FlightLogError, Series
 from .link import is_autopilot_heartbeat
 
@@ -85,11 +86,16 @@ def load(path, *, system_id: int | None = None) -> FlightLog:
 
     ``system_id`` picks the vehicle; by default the first autopilot whose HEARTBEAT is in the
     log (without any, the sender of most messages that is not a GCS). Corrupt bytes are
-    skipped (pymavlink resynchronises); a truncated last record is ignored. Raises FlightLogError for a missing file or a log with no autopilot in it.
+    skipped (pymavlink resynchronises); a truncated last record is ignored. The file is read
+    record by record, but every message's fields are kept, so a log over ``TLOG_MAX_BYTES``
+    (file_limits) is refused before it is opened. Raises FlightLogError for a missing file, a
+    file over that cap or a log with no autopilot in it.
     """
     path = Path(path)
     if not path.is_file():
         raise FlightLogError(f"cannot read {path}: no such file")
+    check_size(path, TLOG_MAX_BYTES, "tlog", lambda reason: FlightLogError(
+        f"{path}: {reason} (a flight log keeps every message in memory)"))
     try:
         conn = mavutil.mavlink_connection(str(path), dialect="common", notimestamps=False)
     except Exception as exc:         # pymavlink raises what the file layer raises
