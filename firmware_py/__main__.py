@@ -45,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="MAVLink 2 signing key (64 hex characters or a MAVProxy passphrase), stored "
                         "as SETUP_SIGNING would store it; unsigned GCS messages are then refused")
     p.add_argument("--fault-after-bytes", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--fault-kill", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--debug-slow-task-us", type=int, default=0, help=argparse.SUPPRESS)
     return p
 
@@ -54,7 +55,7 @@ def options_from_args(args) -> FirmwareOptions:
     return FirmwareOptions(signing_key=key, signing_timestamp=timestamp_from_unix_s(time.time()),
                            board=args.board, instance=args.instance, eeprom=args.eeprom, wipe=args.wipe,
                            realtime=args.realtime, commands=args.commands, params=args.param,
-                           fault_after_bytes=args.fault_after_bytes,
+                           fault_after_bytes=args.fault_after_bytes, fault_kill=args.fault_kill,
                            debug_slow_task_us=args.debug_slow_task_us)
 
 

@@ -14,7 +14,7 @@ from . import boot
 from .command_schedule import CommandSchedule, parse_schedule
 from .hal import Hal, SimLink, StorageError
 from .hal.sitl import MonotonicTimer
-from .hal.storage import FileStorage, StorageFileMismatch, move_aside
+from .hal.storage import FileStorage, StorageFileMismatch, kill_process, move_aside
 from .navigation.commander import Commander
 from .scheduler import SchedulerError, Task
 from .storage.boards import BOARDS
@@ -35,7 +35,8 @@ class FirmwareOptions:
     realtime: bool = False
     commands: str = ""                        # 'T:VERB ARGS;...' at sim times
     params: list[str] = field(default_factory=list)     # NAME=VALUE set at boot and stored
-    fault_after_bytes: int | None = None
+    fault_after_bytes: int | None = None      # power cut after N bytes, per medium (EEPROM, dataman)
+    fault_kill: bool = False                  # the cut is a SIGKILL (default: exit 70)
     debug_slow_task_us: int = 0
     signing_key: bytes | None = None          # --signing-key-file: stored as SETUP_SIGNING would
     signing_timestamp: int = 0                # its initial timestamp [10 us since 2015]
@@ -45,17 +46,25 @@ class FirmwareOptions:
         return self.eeprom or f"eeprom-{BOARDS[self.board].name}-{self.instance}.bin"
 
 
-def open_dataman(path: str, wipe: bool, say) -> FileStorage:
+def fault_options(opts: FirmwareOptions | None) -> dict:
+    """The FileStorage power-cut arguments of the hidden --fault-after-bytes / --fault-kill."""
+    if opts is None or opts.fault_after_bytes is None:
+        return {}
+    return {"fault_after_bytes": opts.fault_after_bytes,
+            "on_fault": kill_process if opts.fault_kill else None}
+
+
+def open_dataman(path: str, wipe: bool, say, opts: FirmwareOptions | None = None) -> FileStorage:
     """The pixhawk's dataman store (PX4 keeps missions on the microSD): a file next to the EEPROM."""
     if wipe and (moved := move_aside(path)):
         say(f"--wipe: old mission store kept as {moved}")
     try:
-        return FileStorage(path, dataman_bytes())
+        return FileStorage(path, dataman_bytes(), **fault_options(opts))
     except StorageFileMismatch as exc:
         moved = move_aside(path)
         say(f"mission store {path} is {exc.actual_bytes} bytes, expected {exc.expected_bytes}: "
             f"kept aside as {moved}; no mission")
-        return FileStorage(path, dataman_bytes())
+        return FileStorage(path, dataman_bytes(), **fault_options(opts))
 
 
 def open_storage(opts: FirmwareOptions, say) -> FileStorage:
@@ -63,12 +72,12 @@ def open_storage(opts: FirmwareOptions, say) -> FileStorage:
     if opts.wipe and (moved := move_aside(path)):
         say(f"--wipe: old EEPROM kept as {moved}")
     try:
-        return FileStorage(path, board.storage_bytes, fault_after_bytes=opts.fault_after_bytes)
+        return FileStorage(path, board.storage_bytes, **fault_options(opts))
     except StorageFileMismatch as exc:
         moved = move_aside(path)
         say(f"EEPROM file {path} is {exc.actual_bytes} bytes, a {board.name} has {exc.expected_bytes}: "
             f"kept aside as {moved}; starting on defaults")
-        return FileStorage(path, board.storage_bytes, fault_after_bytes=opts.fault_after_bytes)
+        return FileStorage(path, board.storage_bytes, **fault_options(opts))
 
 
 def preload_mission(opts: FirmwareOptions, items, say) -> None:
@@ -108,7 +117,7 @@ class Firmware:
         eeprom = boot.mount_storage(storage, board, storage.set_aside, say)
         # pixhawk keeps missions in <eeprom>.dataman (mega2560: in the EEPROM)
         dataman = None if board.missions_in_eeprom else \
-            open_dataman(f"{opts.eeprom_path}.dataman", opts.wipe, say)
+            open_dataman(f"{opts.eeprom_path}.dataman", opts.wipe, say, opts)
         self.params = params = boot.load_params(eeprom, say, defaults={"MAV_SYS_ID": opts.instance + 1})
         try:
             boot.apply_boot_params(params, opts.params)

@@ -7,14 +7,16 @@ real EEPROM (about 1e5 cycles per cell) would see.
 
 Power loss is emulated with a byte budget: `fault_after_bytes=N` lets N more bytes of line
 data reach the medium, then the flush that would exceed it writes only up to the budget
-and calls `on_fault` (default `os._exit(70)`, i.e. the process dies mid-write). Tests pass
-a callable that raises instead, then reopen the file to see what survived.
+and calls `on_fault` (default `os._exit(70)`, i.e. the process dies mid-write; `kill_process`
+makes it a SIGKILL, the death a power cut or the OOM killer gives). Tests pass a callable
+that raises instead, then reopen the file to see what survived.
 
 This is the only module of the firmware that touches files.
 """
 from __future__ import annotations
 
 import os
+import signal
 from pathlib import Path
 from typing import Callable
 
@@ -46,6 +48,11 @@ class StorageFileMismatch(OSError):
 
 def _exit_process() -> None:
     os._exit(FAULT_EXIT_CODE)
+
+
+def kill_process() -> None:
+    """The power cut as a SIGKILL of this process: no handler, no flush, no exit code of ours."""
+    os.kill(os.getpid(), signal.SIGKILL)
 
 
 def move_aside(path: str | os.PathLike) -> Path | None:
