@@ -1,16 +1,24 @@
 """Power cut at every byte of a write, on layout 2 of every board: the gain table, the
-parameters and the mission each reopen to exactly the old or exactly the new value."""
+parameters and the mission each reopen to exactly the old or exactly the new value, and the
+ground station is told a write succeeded only once it is on the medium."""
 import dataclasses
 
 import pytest
 
+from firmware_py.gcs.ftp import FtpServer
+from firmware_py.gcs.services import GcsServices
 from firmware_py.hal.storage import FileStorage, MemoryStorage, PowerCut
 from firmware_py.storage.boards import BOARDS
 from firmware_py.storage.eeprom import Eeprom
+from firmware_py.storage.gain_file import GainTableFile
 from firmware_py.storage.gains import encode_table, load_table, store_table
 from firmware_py.storage.mission_store import DatamanStore, EepromMissionStore, dataman_bytes
 from firmware_py.storage.param_table import INT32, TABLE
 from firmware_py.storage.params import ParamStore
+from quadsitl_common.mavftp import HEADER, MAX_DATA, PAYLOAD_LEN, Op
+from quadsitl_common.mavlink_udp import mavlink as M, new_codec, parse_datagram
+from tests.firmware_py.gcs.fakes import FakeClock, FakeCommander, FakeLink, FakeView
+from tests.firmware_py.gcs.test_missions import Vehicle as MissionVehicle
 
 from .helpers import (assert_same_table, boot_memory, hover_entry, mission, raise_power_cut,
                       seed_table)
@@ -266,3 +274,142 @@ def test_a_dataman_mission_save_cut_at_every_byte_reopens_to_the_old_or_the_new_
             break
         cut += 1
     assert len(seen) == 7 * 64 + 1 and seen[0] == "old" and seen[-1] == "new"
+
+
+# -- what the ground station is told ---------------------------------------------------------------
+# The vehicle acknowledges a mission (MISSION_ACK ACCEPTED), a gain table (MAVFTP TerminateSession
+# ACK) and a parameter save (PREFLIGHT_STORAGE COMMAND_ACK ACCEPTED) only once the write is on the
+# medium: a cut at any byte before the end sends no acceptance, and an acceptance always finds the
+# new content after the reboot. (A PARAM_SET's PARAM_VALUE echo, as in PX4, is the value in force,
+# not a promise it is stored: the 1 Hz param_save task or PREFLIGHT_STORAGE stores it.)
+
+
+def ack_sweep(good: bytes, size: int, attempt):
+    """`attempt(storage)` on `good` with the power cut after 0, 1, ... bytes until one completes:
+    [(acknowledged, storage after the reboot)] per cut."""
+    results, cut = [], 0
+    while True:
+        fired = []
+
+        def power_cut():
+            fired.append(cut)
+            raise_power_cut()
+        storage = MemoryStorage(size, good, fault_after_bytes=cut, on_fault=power_cut)
+        acked = attempt(storage)
+        results.append((acked, storage.reboot()))
+        if not fired:                         # the write fitted the budget: the sweep is over
+            return results
+        cut += 1
+
+
+def assert_acked_only_when_stored(results, holds_new):
+    *cut_short, (acked_last, after_last) = results
+    assert len(cut_short) > 64
+    for cut, (acked, after) in enumerate(cut_short):
+        assert not acked, f"acknowledged with the power cut after {cut} bytes"
+    assert acked_last and holds_new(after_last)
+
+
+@pytest.mark.parametrize("board", list(BOARDS))
+def test_a_mission_upload_is_accepted_only_once_it_is_stored(board):
+    new = mission(12, lat0=-15.79)
+    storage, ee, _ = boot_memory(board)
+    if ee.profile.missions_in_eeprom:
+        EepromMissionStore(ee).save(mission(3))
+        good, size = bytes(storage.durable), storage.size
+    else:
+        dm = MemoryStorage(dataman_bytes(50))
+        DatamanStore(dm, capacity=50).save(mission(3))
+        good, size = bytes(dm.durable), dm.size
+
+    def store_on(s):
+        if ee.profile.missions_in_eeprom:
+            return EepromMissionStore(Eeprom(s, board))
+        return DatamanStore(s, capacity=50)
+
+    def attempt(s):
+        v = MissionVehicle(store_on(s))
+        c = v.client
+        out = v.exchange(c.mission_count_encode(1, 1, len(new), M.MAV_MISSION_TYPE_MISSION))
+        for _ in range(4 * len(new)):
+            for m in out:
+                if m.get_type() == "MISSION_ACK":
+                    return m.type == M.MAV_MISSION_ACCEPTED
+                if m.get_type() == "MISSION_REQUEST_INT":
+                    it = new[m.seq]
+                    v.send(c.mission_item_int_encode(1, 1, it.seq, it.frame, it.command, 0, 1, *it.params,
+                                                     it.x_wire, it.y_wire, it.z, 0))
+            out = v.tick()
+        return False                          # the vehicle went quiet: the cut stopped the store
+
+    results = ack_sweep(good, size, attempt)
+    assert_acked_only_when_stored(results, lambda after: same_mission(store_on(after).load().items, new))
+
+
+@pytest.mark.parametrize("board", list(BOARDS))
+def test_a_gain_table_upload_is_acknowledged_only_once_it_is_stored(board):
+    storage, ee, _ = boot_memory(board)
+    store_table(ee, seed_table(1))
+    new = encode_table(seed_table(0))
+
+    def attempt(s):
+        f = GainTableFile(Eeprom(s, board), validate=lambda entries: None, is_armed=lambda: False,
+                          on_installed=lambda entries: None)
+        server, seq = FtpServer([f]), 0
+
+        def request(opcode, data=b"", session=0, offset=0):
+            nonlocal seq
+            seq += 1
+            reply = server.handle((HEADER.pack(seq, session, opcode, len(data), 0, 0, 0, offset) + data)
+                                  .ljust(PAYLOAD_LEN, b"\0"), now_us=seq)
+            return HEADER.unpack_from(reply.replies[0])
+        session = request(Op.CREATE_FILE, b"/gains.bin")[1]
+        for off in range(0, len(new), MAX_DATA):
+            assert request(Op.WRITE_FILE, new[off:off + MAX_DATA], session, off)[2] == Op.ACK
+        return request(Op.TERMINATE_SESSION, b"", session)[2] == Op.ACK
+
+    results = ack_sweep(bytes(storage.durable), storage.size, attempt)
+    assert_acked_only_when_stored(results, lambda after: Eeprom(after, board).read_area("gains") == new)
+
+
+@pytest.mark.parametrize("board", list(BOARDS))
+def test_a_parameter_save_command_is_accepted_only_once_it_is_stored(board):
+    storage, ee, _ = boot_memory(board)
+    store_table(ee, seed_table(1))
+    rows = CHANGEABLE[:12]
+    (new,) = param_sets(board, rows, 1)
+
+    def attempt(s):
+        params = ParamStore(TABLE, Eeprom(s, board))
+        params.load()
+        link, clock = FakeLink(), FakeClock()
+        gcs = GcsServices([link], system_id=1, params=params, commander=FakeCommander(), view=FakeView(),
+                          clock=clock)
+        gcs.links[0].intervals_us = {}
+        codec = new_codec(255, 190)
+        echoes = 0
+        for name, value in new.items():
+            link.inbox.append(codec.param_set_encode(1, 1, name.encode(), float(value),
+                                                     M.MAV_PARAM_TYPE_REAL32).pack(codec))
+        link.inbox.append(codec.command_long_encode(1, 1, M.MAV_CMD_PREFLIGHT_STORAGE, 0,
+                                                    1, 0, 0, 0, 0, 0, 0).pack(codec))
+        rx = new_codec(255, 190)
+        for _ in range(40):                   # 4 s: the mega2560's deferred ACK comes after the write
+            clock.t_us += 100_000
+            link.sent.clear()
+            gcs.update()
+            for m in (m for d in link.sent for m in parse_datagram(rx, d)[0]):
+                echoes += m.get_type() == "PARAM_VALUE"
+                if m.get_type() == "COMMAND_ACK" and m.result != M.MAV_RESULT_IN_PROGRESS:
+                    assert echoes >= len(new)     # every set was echoed before, stored or not
+                    return m.result == M.MAV_RESULT_ACCEPTED
+        assert echoes >= len(new)
+        return False
+
+    def holds_new(after):
+        params = ParamStore(TABLE, Eeprom(after, board))
+        params.load()
+        return {name: params.get(name) for name in new} == new
+
+    results = ack_sweep(bytes(storage.durable), storage.size, attempt)
+    assert_acked_only_when_stored(results, holds_new)
