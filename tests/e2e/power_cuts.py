@@ -244,6 +244,7 @@ class Image:
     params: dict
     gains: bytes | None
     mission: tuple
+    signing: bytes | None       # the MAVLink signing record (never written here: it must stay as it is)
 
 
 def read_image(workdir: Path, board: str) -> Image:
@@ -260,7 +261,10 @@ def read_image(workdir: Path, board: str) -> Image:
         mission = DatamanStore(FileStorage(workdir / "eeprom.bin.dataman", dataman_bytes()), board).load()
     status = dict(report.areas)
     status["mission"] = mission.status if "mission" not in status else status["mission"]
-    return Image(status, {n: params.get(n) for n in QUIET_PARAMS}, ee.read_area("gains"), tuple(mission.items))
+    if "bad" in status.values():
+        raise RoundFailed(f"an area has no valid copy left: {status}")
+    return Image(status, {n: params.get(n) for n in QUIET_PARAMS}, ee.read_area("gains"), tuple(mission.items),
+                 ee.read_area("signing") if "signing" in ee.areas else None)
 
 
 def write_bytes(workdir: Path, board: str, area: str, new) -> int:
@@ -390,7 +394,7 @@ class Campaign:
         if died is not None and died != -signal.SIGKILL:
             raise RoundFailed(f"the vehicle exited {died}, not by its SIGKILL: {self.log_tail()}")
         after = read_image(self.workdir, self.board)
-        for other in AREAS:
+        for other in (*AREAS, "signing"):
             if other not in (area, first) and not same(other, getattr(after, other), getattr(before, other)):
                 raise RoundFailed(f"cut at byte {cut} of the {area} write changed the {other}")
         if first is not None:
