@@ -1,7 +1,6 @@
 """Every ground-tool file reader refuses a file over its stated size before reading it, with its
 own error naming the file, the size and the limit, and without the file's size in memory."""
 import os
-import resource
 import subprocess
 import sys
 import tracemalloc
@@ -110,11 +109,16 @@ def test_a_tlog_under_the_cap_is_streamed_not_read_whole(tmp_path):
 def test_quadsitl_mission_upload_of_a_100_mb_file_refuses_it_in_little_memory(tmp_path):
     """The issue's case: the CLI read the whole file (550 MB RSS) before refusing it."""
     path = sparse_file(tmp_path / "huge.plan", BIG_BYTES, b'{"fileType": "Plan", ')
-    r = subprocess.run([sys.executable, "-m", "gcs_tools", "mission", "upload", str(path),
+    # the child reports its own peak: RUSAGE_CHILDREN would be the largest of every child this
+    # test process ever waited for (other tests' vehicles and clusters under xdist)
+    probe = ("import resource, sys\nfrom gcs_tools.cli import main\ntry:\n    code = main(sys.argv[1:])\n"
+             "finally:\n    print('maxrss_kb', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+             "sys.exit(code)\n")
+    r = subprocess.run([sys.executable, "-c", probe, "mission", "upload", str(path),
                         "--master", "udpout:127.0.0.1:9"], capture_output=True, text=True, timeout=120)
     assert r.returncode != 0
     assert "the limit is" in r.stderr and "nothing sent to the vehicle" in r.stderr
-    rss_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    rss_mb = int(r.stderr.split("maxrss_kb")[1].split()[0]) / 1024
     assert rss_mb < 250, f"{rss_mb:.0f} MB"
 
 
