@@ -131,12 +131,25 @@ def _schema(cols: list[str]):
                       for c in cols])
 
 
-def _drop_torn_line(path: Path) -> None:
+def _drop_torn_line(path: Path, chunk: int = 4096) -> None:
+    """Cut a last line the killed client left without its newline (reads only the file's tail)."""
     if not path.exists():
         return
-    data = path.read_bytes()
-    if data and not data.endswith(b"\n"):
-        path.write_bytes(data[:data.rfind(b"\n") + 1])
+    with open(path, "rb+") as f:
+        end = f.seek(0, os.SEEK_END)
+        pos = end
+        while pos > 0:
+            start = max(0, pos - chunk)
+            f.seek(start)
+            block = f.read(pos - start)
+            if pos == end and block.endswith(b"\n"):
+                return                               # whole
+            nl = block.rfind(b"\n")
+            if nl >= 0:
+                f.truncate(start + nl + 1)
+                return
+            pos = start
+        f.truncate(0)
 
 
 def read_rows(path) -> list[dict]:
@@ -152,11 +165,8 @@ def read_rows(path) -> list[dict]:
         for part in sorted(path.glob("part-*.parquet")):
             rows += pq.read_table(part).to_pylist()
     else:
-        with open(path, newline="") as f:
-            text = f.read()
-        if text and not text.endswith("\n"):
-            text = text[:text.rfind("\n") + 1]
-        rows = list(csv.DictReader(text.splitlines()))
+        with open(path, newline="") as f:           # streamed; a torn last line (no newline) is dropped
+            rows = list(csv.DictReader(line for line in f if line.endswith("\n")))
         for r in rows:
             for k, v in r.items():
                 if k.startswith("m_") or k in ("sim_s", "wall_s"):
