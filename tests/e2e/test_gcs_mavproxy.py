@@ -83,6 +83,18 @@ class MavProxy:
                 return line
         raise TimeoutError(f"MAVProxy never printed {text!r}; output:\n" + "\n".join(self.lines[-60:]))
 
+    def arm(self, within_s: float = 30.0) -> None:
+        """`arm throttle` until ACCEPTED: the prearm checks (estimator settling, GPS fix) may need
+        a few seconds, so retry like a user."""
+        deadline = time.monotonic() + within_s
+        while True:
+            self.send("arm throttle")
+            ack = self.expect("Got COMMAND_ACK: COMPONENT_ARM_DISARM", timeout_s=10)
+            if ack.rstrip().endswith("ACCEPTED"):
+                return
+            assert time.monotonic() < deadline, "vehicle never armed:\n" + "\n".join(self.lines[-40:])
+            time.sleep(1.0)
+
     def close(self) -> int:
         try:
             self.proc.stdin.close()              # EOF on stdin: MAVProxy exits
@@ -154,15 +166,7 @@ def test_mavproxy_loads_mission_sets_param_changes_mode_and_arms(tmp_path):
             assert time.monotonic() < deadline, shown
             mp.send("param show MPC_XY_VEL_MAX")
 
-        # prearm checks (estimator settling, GPS fix) may need a few seconds: retry like a user
-        deadline = time.monotonic() + 30
-        while True:
-            mp.send("arm throttle")
-            ack = mp.expect("Got COMMAND_ACK: COMPONENT_ARM_DISARM", timeout_s=10)
-            if ack.rstrip().endswith("ACCEPTED"):
-                break
-            assert time.monotonic() < deadline, "vehicle never armed:\n" + "\n".join(mp.lines[-40:])
-            time.sleep(1.0)
+        mp.arm()
 
         armed = lambda m: m.get_srcSystem() == api.target and m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
         hb = api.wait(armed, "HEARTBEAT", 10, "armed")

@@ -204,14 +204,7 @@ def test_mavproxy_signing_setup_then_flies_a_mission_signed(tmp_path):
         api.wait_heartbeat(30)                            # signed with the passphrase's key
         mp.send(f"wp load {wpl}")
         mp.expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED", timeout_s=30)
-        deadline = time.monotonic() + 60
-        while True:
-            mp.send("arm throttle")
-            ack = mp.expect("Got COMMAND_ACK: COMPONENT_ARM_DISARM", timeout_s=10)
-            if ack.rstrip().endswith("ACCEPTED"):
-                break
-            assert time.monotonic() < deadline, "vehicle never armed:\n" + "\n".join(mp.lines[-40:])
-            time.sleep(1.0)
+        mp.arm(within_s=60)
         mp.send("long DO_SET_MODE 1 4 4")                 # AUTO.MISSION (`mode MISSION` is broken for PX4)
         mp.expect("Got COMMAND_ACK: DO_SET_MODE: ACCEPTED", timeout_s=10)
         api.wait(lambda m: m.seq == len(MISSION) - 1, "MISSION_ITEM_REACHED", 120, "the last item")

@@ -106,20 +106,28 @@ def test_a_tlog_under_the_cap_is_streamed_not_read_whole(tmp_path):
     assert large - small < 128 * 1024, (small, large)
 
 
-def test_quadsitl_mission_upload_of_a_100_mb_file_refuses_it_in_little_memory(tmp_path):
-    """The issue's case: the CLI read the whole file (550 MB RSS) before refusing it."""
-    path = sparse_file(tmp_path / "huge.plan", BIG_BYTES, b'{"fileType": "Plan", ')
-    # the child reports its own peak: RUSAGE_CHILDREN would be the largest of every child this
-    # test process ever waited for (other tests' vehicles and clusters under xdist)
+def upload_peak_rss_mb(path) -> tuple[float, str]:
+    """`quadsitl mission upload PATH` in a child that reports its own peak RSS (RUSAGE_CHILDREN
+    would be the largest of every child this test process ever waited for)."""
     probe = ("import resource, sys\nfrom gcs_tools.cli import main\ntry:\n    code = main(sys.argv[1:])\n"
              "finally:\n    print('maxrss_kb', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
              "sys.exit(code)\n")
     r = subprocess.run([sys.executable, "-c", probe, "mission", "upload", str(path),
                         "--master", "udpout:127.0.0.1:9"], capture_output=True, text=True, timeout=120)
     assert r.returncode != 0
-    assert "the limit is" in r.stderr and "nothing sent to the vehicle" in r.stderr
-    rss_mb = int(r.stderr.split("maxrss_kb")[1].split()[0]) / 1024
-    assert rss_mb < 250, f"{rss_mb:.0f} MB"
+    return int(r.stderr.split("maxrss_kb")[1].split()[0]) / 1024, r.stderr
+
+
+def test_quadsitl_mission_upload_of_a_100_mb_file_refuses_it_in_little_memory(tmp_path):
+    """The issue's case: the CLI read the whole file (550 MB RSS) before refusing it. Against the
+    same command on a small bad file (the imports alone), the 100 MB file costs almost nothing."""
+    path = sparse_file(tmp_path / "huge.plan", BIG_BYTES, b'{"fileType": "Plan", ')
+    small = tmp_path / "small.plan"
+    small.write_text('{"fileType": "Plan", ')
+    base_mb, _ = upload_peak_rss_mb(small)
+    big_mb, err = upload_peak_rss_mb(path)
+    assert "the limit is" in err and "nothing sent to the vehicle" in err
+    assert big_mb - base_mb < 40, f"{big_mb:.0f} MB against {base_mb:.0f} MB for a small file"
 
 
 def test_read_bytes_limited_refuses_a_pipe_that_outgrows_the_limit(tmp_path):
