@@ -62,15 +62,21 @@ class RoundFailed(AssertionError):
 
 
 # -- the vehicle ------------------------------------------------------------------------------
+def firmware_args(workdir: Path, board: str, fault_after_bytes: int | None) -> list[str]:
+    """The firmware's options for a round: its board and image, and where the HAL kills it."""
+    args = ["--board", board, "--eeprom", str(workdir / "eeprom.bin")]
+    if fault_after_bytes is not None:
+        args += ["--fault-after-bytes", str(fault_after_bytes), "--fault-kill"]
+    return args
+
+
 class ForkedVehicle:
     """Plant + firmware in a forked child of this process (no interpreter start per round)."""
 
     def __init__(self, workdir: Path, board: str, instance: int, gcs_port: int, api_port: int,
                  fault_after_bytes: int | None):
         self.log_path = workdir / "vehicle.log"
-        args = ["--board", board, "--eeprom", str(workdir / "eeprom.bin")]
-        if fault_after_bytes is not None:
-            args += ["--fault-after-bytes", str(fault_after_bytes), "--fault-kill"]
+        args = firmware_args(workdir, board, fault_after_bytes)
         sys.stdout.flush()
         sys.stderr.flush()
         self.pid = os.fork()
@@ -115,9 +121,7 @@ class LaunchedVehicle:
         from gcs_tools import sitl
         from tests.conftest import free_udp_port
         self.log_path = workdir / "vehicle.log"
-        args = ["--board", board, "--eeprom", str(workdir / "eeprom.bin")]
-        if fault_after_bytes is not None:
-            args += ["--fault-after-bytes", str(fault_after_bytes), "--fault-kill"]
+        args = firmware_args(workdir, board, fault_after_bytes)
         self._log = open(self.log_path, "a")
         self.procs = sitl.start(instance, speed="max", seed=1, plant_args=[], firmware_args=args,
                                 workdir=workdir, sim_port=free_udp_port(), gcs_port=gcs_port,
