@@ -36,7 +36,6 @@ from firmware_py.control.design.table import design_table, stability_margin
 from firmware_py.hal.storage import FileStorage, StorageFileMismatch
 from firmware_py.storage.boards import BOARDS
 from firmware_py.storage.eeprom import AreaTooSmall, Eeprom
-from firmware_py.storage.gain_file import GAINS_PATH
 from firmware_py.storage.gains import GainTableError, check_fits, decode_table, encode_table, store_table
 from firmware_py.storage.param_table import TABLE
 from firmware_py.storage.params import ParamStore
@@ -44,8 +43,9 @@ from sitl_plant import airframes
 
 from . import gains_format as fmt
 from .file_limits import GAINS_FILE_MAX_BYTES, read_bytes_limited
+from .gains_ftp import GainsFtpError, run_download, run_upload, run_verify
 from .gains_vehicle import VehicleChoiceError, vehicle_for
-from .link import Link, LinkError, add_connection_args
+from .link import add_connection_args
 
 # which method reads which option (anything else given is an error, never silently ignored)
 OPTION_METHODS = {"tau": ("batz-kleinman", "gramian"), "q_diag": ("lqr", "dlqr", "lqi"),
@@ -228,98 +228,6 @@ def _firmware_check(eeprom: Eeprom, board: str, entries: list[GainEntry]) -> str
     return boot.validate_gain_table(entries, boot.vehicle_model(params), loop_hz)
 
 
-# --------------------------------------------------------------------------- MAVFTP
-def _connect(args) -> Link:
-    try:
-        link = Link.from_args(args)
-        link.wait_heartbeat()
-    except LinkError as exc:
-        raise _Fail(str(exc)) from None
-    return link
-
-
-def _ftp():
-    from . import ftp_client
-    return ftp_client
-
-
-def _download(args) -> tuple[bytes, int]:
-    ftp = _ftp()
-    link = _connect(args)
-    try:
-        data = ftp.read_file(link, GAINS_PATH, timeout_s=args.timeout)
-        return data, link.target_system
-    except ftp.FtpError as exc:
-        raise _Fail(str(exc)) from None
-    finally:
-        link.close()
-
-
-def run_upload(args) -> int:
-    data, what = fmt.read_table_bytes(args.file)
-    if not args.force:
-        try:
-            entries = fmt.decode_entries(data, str(args.file))
-        except fmt.TableFileError as exc:
-            raise _Fail(f"{exc}; nothing sent (--force sends it anyway)") from None
-        caps = fmt.board_capacities()
-        boards = [args.board] if args.board else list(caps)
-        fits = [b for b in boards if len(data) <= caps[b]]
-        if not fits:
-            raise _Fail(f"{args.file}: the table needs {len(data)} bytes, more than the gains area of "
-                        f"{' or '.join(f'{b} ({caps[b]} bytes)' for b in boards)}; nothing sent "
-                        f"(--force sends it anyway)")
-        if not args.board and len(fits) < len(caps):
-            print(f"quadsitl gains upload: note: {len(data)} bytes fit {', '.join(fits)} only, not "
-                  f"{', '.join(b for b in caps if b not in fits)}", file=sys.stderr)
-    else:
-        entries = None
-    ftp = _ftp()
-    link = _connect(args)
-    try:
-        ftp.write_file(link, GAINS_PATH, data, timeout_s=args.timeout)
-    except ftp.FtpError as exc:
-        raise _Fail(f"{exc} (the vehicle keeps its table)") from None
-    finally:
-        link.close()
-    count = f"{fmt.entries_text(len(entries))}, " if entries else ""
-    print(f"uploaded {args.file} to {GAINS_PATH} on system {link.target_system}: {count}{len(data)} bytes, "
-          f"CRC32 {fmt.crc_text(data)}; the vehicle flies it from its next arming")
-    return 0
-
-
-def run_download(args) -> int:
-    data, sysid = _download(args)
-    if not data:
-        raise _Fail(f"system {sysid} has no gain table ({GAINS_PATH} is empty)")
-    target = args.file if args.file is not None else Path(GAINS_PATH).name
-    summary = f"{len(data)} bytes, CRC32 {fmt.crc_text(data)}"
-    try:
-        summary = f"{fmt.entries_text(len(decode_table(data)))}, " + summary
-    except GainTableError as exc:
-        print(f"quadsitl gains download: warning: the vehicle's table does not decode here: {exc}",
-              file=sys.stderr)
-    if str(target) == "-":
-        sys.stdout.buffer.write(data)
-        sys.stdout.flush()
-    else:
-        fmt.write_bytes(target, data)
-    print(f"downloaded {GAINS_PATH} from system {sysid} to {'stdout' if str(target) == '-' else target}: "
-          f"{summary}", file=sys.stderr if str(target) == "-" else sys.stdout)
-    return 0
-
-
-def run_verify(args) -> int:
-    expected, _ = fmt.read_table_bytes(args.file)
-    actual, sysid = _download(args)
-    if actual == expected:
-        print(f"system {sysid}'s gain table matches {args.file} ({len(actual)} bytes, CRC32 {fmt.crc_text(actual)})")
-        return 0
-    print(fmt.first_difference(expected, actual, str(args.file), f"system {sysid}"))
-    raise _Fail(f"system {sysid}'s gain table differs from {args.file} ({len(actual)} vs {len(expected)} bytes, "
-                f"CRC32 {fmt.crc_text(actual)} vs {fmt.crc_text(expected)})")
-
-
 # --------------------------------------------------------------------------- CLI
 def _float_list(text: str) -> list[float]:
     try:
@@ -402,6 +310,6 @@ def _run(name: str, func, args) -> int:
     except _Usage as exc:
         print(f"quadsitl gains {name}: error: {exc}", file=sys.stderr)
         return 2
-    except (_Fail, fmt.TableFileError) as exc:
+    except (_Fail, GainsFtpError, fmt.TableFileError) as exc:
         print(f"quadsitl gains {name}: error: {exc}", file=sys.stderr)
         return 1
