@@ -50,19 +50,27 @@ class SitlProcesses:
     instance: int
     sim_token: str = field(default="", repr=False)     # the pair's session token (docs/notes/sim_link_trust.md)
 
-    def stop(self, timeout_s: float = 10.0) -> tuple[int | None, int | None]:
-        """SIGTERM both (firmware first: it flushes its EEPROM), then kill what is left."""
+    def terminate(self) -> None:
+        """SIGTERM both (firmware first: it flushes its EEPROM)."""
         for p in (self.firmware, self.plant):
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
+
+    def reap(self, deadline: float) -> tuple[int | None, int | None]:
+        """Wait for both until ``deadline`` (time.monotonic), then kill what is left."""
         codes = []
         for p in (self.firmware, self.plant):
             try:
-                codes.append(p.wait(timeout=timeout_s))
+                codes.append(p.wait(timeout=max(deadline - time.monotonic(), 0.0)))
             except subprocess.TimeoutExpired:
                 p.kill()
                 codes.append(p.wait())
         return codes[0], codes[1]
+
+    def stop(self, timeout_s: float = 10.0) -> tuple[int | None, int | None]:
+        """SIGTERM both, then kill what is left after ``timeout_s``."""
+        self.terminate()
+        return self.reap(time.monotonic() + timeout_s)
 
 
 def start(instance: int = 0, *, speed: str = "max", seed: int = 0, plant_args=(), firmware_args=(),
@@ -268,10 +276,16 @@ class Fleet:
     def failure(self) -> str | None:
         return next((why for v in self.vehicles if v.procs and (why := v.failure())), None)
 
-    def stop(self) -> None:
+    def stop(self, timeout_s: float = 10.0) -> None:
+        """Every vehicle told at once, then one deadline for all: a fleet stops in about the
+        time of its slowest vehicle, not the sum of them."""
+        running = [v.procs for v in self.vehicles if v.procs is not None]
+        for procs in running:
+            procs.terminate()
+        deadline = time.monotonic() + timeout_s
+        for procs in running:
+            procs.reap(deadline)
         for v in self.vehicles:
-            if v.procs is not None:
-                v.procs.stop()
             if v.pump is not None:
                 v.pump.join()
 
