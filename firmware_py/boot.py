@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+from quadsitl_common.controllers import CTRL_ISMC
+
 from .control.design.entry import MODELS, GainEntry
 from .control.pwm import PwmMapper
 from .hal import StorageError
@@ -16,7 +18,7 @@ from .storage.boards import Board
 from .storage.eeprom import AreaTooSmall, Eeprom
 from .storage.gains import GainTableError, decode_table, encode_table, load_table, store_table
 from .storage.mission_store import DatamanStore, EepromMissionStore
-from .storage.param_table import CTRL_ISMC, TABLE
+from .storage.param_table import TABLE
 from .storage.params import ParamStore, parse_setting
 from .storage.signing_store import SigningRecord, SigningStore, SigningStoreError
 

@@ -24,7 +24,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from firmware_py.storage.param_table import CONTROLLERS
+from quadsitl_common.controllers import controller_settings
 from quadsitl_common.lifetime import PARENT_ENV
 from quadsitl_common.px4_sitl import API_PORT, GCS_PORT, READY_TEXT, SIM_PORT
 from quadsitl_common.sim_token import TOKEN_ENV, new_token
@@ -119,7 +119,7 @@ class FleetOptions:
     realtime: bool = False            # plant --no-lockstep, firmware --realtime (speed 1)
     airframe: str = "savs"
     board: str = "pixhawk"
-    controller: str | None = None     # lqr | ismc | None: what the EEPROM says (default LQR)
+    controller: str | None = None     # a quadsitl_common.controllers name | None: what the EEPROM says
     seed: int = 0                     # vehicle i uses seed + i
     wind: str | None = None           # "N,E,D" m/s
     workdir: Path = Path("sitl-run")  # EEPROM images and logs
@@ -228,9 +228,9 @@ class Fleet:
             plant += ["--truth-log", str(v.truth)]
         if o.wipe:
             fw.append("--wipe")
-        params = list(o.params)
-        if o.controller is not None:
-            params.append(f"CTRL_TYPE={CONTROLLERS[o.controller]}")
+        # the controller's settings first, so an explicit --param (say CTRL_DOB_W) still wins
+        params = controller_settings(o.controller) if o.controller is not None else []
+        params += list(o.params)
         for p in params:
             fw += ["--param", p]
         return plant + list(o.plant_args), fw + list(o.firmware_args), speed

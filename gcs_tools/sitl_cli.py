@@ -14,8 +14,9 @@ import sys
 import threading
 from pathlib import Path
 
-from firmware_py.storage.param_table import CONTROLLERS, TABLE as PARAM_TABLE
+from firmware_py.storage.param_table import TABLE as PARAM_TABLE
 from firmware_py.storage.params import parse_setting
+from quadsitl_common.controllers import controller_params
 from sitl_plant import airframes
 from sitl_plant import options as plant_options
 
@@ -33,8 +34,10 @@ def add_fleet_args(ap, *, count: bool = True) -> None:
     ap.add_argument("--realtime", action="store_true", help="wall-clock plant and firmware instead of lockstep")
     ap.add_argument("--airframe", type=_airframe, default="savs", help="plant airframe preset or JSON path (default savs)")
     ap.add_argument("--board", choices=("pixhawk", "mega2560"), default="pixhawk")
-    ap.add_argument("--controller", choices=sorted(CONTROLLERS), default=None,
-                    help="lqr (gain table) or ismc; default: what the EEPROM holds (LQR when blank)")
+    ap.add_argument("--controller", type=_controller, default=None, metavar="NAME",
+                    help="lqr (gain table), ismc, smc, pd, lead, pid, pid-opt and their variants "
+                         "(-sat, -track, -dob, ...: quadsitl_common/controllers.py); default: what "
+                         "the EEPROM holds (lqr when blank); a --param overrides its settings")
     ap.add_argument("--seed", type=int, default=0, help="noise seed; vehicle i uses seed + i")
     ap.add_argument("--wind", type=_wind, default=None, metavar="N,E,D", help="constant wind [m/s NED]")
     ap.add_argument("--workdir", default=None, help="EEPROM images and logs (default ./sitl-run)")
@@ -55,6 +58,14 @@ def add_fleet_args(ap, *, count: bool = True) -> None:
 
 # the options are checked here with the plant's and firmware's own parsers, so a typo is a
 # usage error (exit 2) before anything starts; the text is passed on as given
+def _controller(text: str) -> str:
+    try:
+        controller_params(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def _wind(text: str) -> str:
     try:
         plant_options.floats(3)(text)

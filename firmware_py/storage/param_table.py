@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from quadsitl_common.controllers import CTRL_LQR, CTRL_PID_OPT, CTRL_TYPE_NAMES
+
 INT32, REAL32 = "INT32", "REAL32"
 MAV_PARAM_TYPE = {INT32: 6, REAL32: 9}     # MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
 NAME_MAX = 16
@@ -40,9 +42,9 @@ def _i(name, key, default, lo, hi, unit, description):
     return Param(name, key, INT32, default, lo, hi, unit, description)
 
 
-# CTRL_TYPE values: the controller the vehicle flies (boot builds it, the launcher's --controller names it)
-CTRL_LQR, CTRL_ISMC = 0, 1
-CONTROLLERS = {"lqr": CTRL_LQR, "ismc": CTRL_ISMC}
+# CTRL_TYPE values (quadsitl_common/controllers.py: the numbers, and the names the ground tools use)
+_CTRL_DOC = "Controller: " + ", ".join(f"{k} {v}" for k, v in sorted(CTRL_TYPE_NAMES.items())) + \
+    " (seed 000 ch. 5; 3..6 are the linear cascade of sec. 5.1)"
 
 TABLE: tuple[Param, ...] = (
     # Vehicle model the firmware designs and estimates with (seed 001 ch. III; model.py).
@@ -66,7 +68,7 @@ TABLE: tuple[Param, ...] = (
     _i("PWM_MAX", 17, 2000, 1600, 2200, "us", "Pulse width at full ESC input"),
     _i("PWM_DISARMED", 18, 1000, 0, 1400, "us", "Pulse width while disarmed (0: no pulses)"),
     # Controller choice and ISMC.
-    _i("CTRL_TYPE", 19, CTRL_LQR, CTRL_LQR, CTRL_ISMC, "", "Controller: 0 gain-table state feedback (scheduled), 1 ISMC"),
+    _i("CTRL_TYPE", 19, CTRL_LQR, CTRL_LQR, CTRL_PID_OPT, "", _CTRL_DOC),
     _r("ISMC_LAM_ATT", 20, 5.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, attitude"),
     _r("ISMC_LAM_POS", 21, 0.5, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, horizontal position"),
     _r("ISMC_LAM_ALT", 22, 1.0, 0.01, 100.0, "1/s", "ISMC sliding-surface slope, altitude"),
@@ -74,7 +76,7 @@ TABLE: tuple[Param, ...] = (
     _r("ISMC_K_POS", 24, 1.0, 0.0, 50.0, "m/s^2", "ISMC switching gain, horizontal (above the disturbance)"),
     _r("ISMC_K_ALT", 25, 2.0, 0.0, 50.0, "m/s^2", "ISMC switching gain, altitude"),
     _r("ISMC_PHI", 26, 0.1, 1e-3, 10.0, "rad/s", "ISMC boundary-layer width, attitude and yaw (seed 000: 0.1)"),
-    _i("ISMC_SWITCH", 27, 2, 0, 2, "", "ISMC switching function: 0 sgn, 1 sat, 2 tanh"),
+    _i("ISMC_SWITCH", 27, 2, 0, 2, "", "ISMC and SMC switching function: 0 sgn, 1 sat, 2 tanh (seed 000 eq. 5.79-5.81)"),
     # Estimator.
     _r("EKF2_GPS_DELAY", 35, 100.0, 0.0, 300.0, "ms", "GPS measurement delay relative to IMU"),
     _r("EKF2_MAG_DECL", 36, -21.9, -180.0, 180.0, "deg", "Magnetic declination (Brasilia: -21.9)"),
@@ -137,8 +139,33 @@ TABLE: tuple[Param, ...] = (
     _r("GT_BLEND_T", 82, 0.3, 0.0, 10.0, "s", "Gain switch: time constant of the bumpless offset (0: none)"),
     _r("GT_GRAM_T", 83, 5.0, 0.1, 60.0, "s", "Gramian entries: time to reach a new reference (seed: 5 s)"),
     _i("GT_BS_PACKS", 84, 0, 0, 1, "", "Bar-Shalom entries: 0 M as stored, 1 M from the packs in flight (eq. 6.44)"),
+    # The linear cascade of seed 000 sec. 5.1 (CTRL_TYPE 3..6): PD, lead and PID designed at
+    # arming by pole placement on the normalised plant 1/s^2 from these limits (SMC, CTRL_TYPE 2,
+    # shares the ISMC_* gains and ISMC_SWITCH).
+    _i("CTRL_TRACK", 85, 0, 0, 1, "", "PD/lead/PID tracking form: 0 off, 1 reference through the inverse "
+       "of the linearised plant added to the compensator output (seed 000 sec. 5.1.4)"),
+    _i("CTRL_DOB", 86, 0, 0, 1, "", "PD/lead/PID constant-disturbance observer: 0 off, 1 on "
+       "(seed 000 sec. 5.1.4; the state feedback and the ISMC have their own integral action)"),
+    _r("CTRL_DOB_W", 87, 1.5, 0.01, 100.0, "rad/s", "Disturbance observer: triple pole at -CTRL_DOB_W"),
+    _r("LIN_RATE_MAX", 88, 75.0, 1.0, 1000.0, "deg/s", "Linear design: peak angular speed of the attitude "
+       "step (half the camera gimbal's speed, seed 000 eq. 5.21)"),
+    _r("LIN_ATT_STEP", 89, 25.0, 1.0, 60.0, "deg", "Linear design: attitude step the speed limit applies to "
+       "(seed 000 eq. 5.13-5.21)"),
+    _r("LIN_OVERSHOOT", 90, 0.10, 0.001, 0.9, "norm", "Linear design: overshoot of the dominant poles "
+       "(fraction; seed 000: 10 %, eq. 5.14)"),
+    _r("LIN_SLOW", 91, 10.0, 2.0, 100.0, "", "Linear design: translational poles = rotational / LIN_SLOW "
+       "(cascade separation, seed 000 sec. 5.1.3)"),
+    _r("PID_POLE_MUL", 92, 10.0, 1.5, 1000.0, "", "PID: realisability pole at PID_POLE_MUL x the double zero "
+       "(seed 000 eq. 5.53)"),
+    _r("PIDO_K", 93, 153.27, 1e-3, 1e4, "", "Simulation-tuned PID gain, rotational, normalised plant "
+       "(seed 000 eq. 5.56); translational: time-scaled by LIN_SLOW"),
+    _r("PIDO_Z1", 94, 2.238, 1e-4, 1e3, "rad/s", "Simulation-tuned PID: first zero (seed 000 eq. 5.56)"),
+    _r("PIDO_Z2", 95, 0.09211, 1e-4, 1e3, "rad/s", "Simulation-tuned PID: second zero (seed 000 eq. 5.56)"),
+    _r("PIDO_P", 96, 10.53, 1e-4, 1e3, "rad/s", "Simulation-tuned PID: realisability pole (seed 000 eq. 5.56)"),
+    _r("VEH_DRAG", 97, 0.10, 0.0, 10.0, "N s/m", "Linear drag of the airframe: the controllers feed the drag "
+       "at the reference velocity forward"),
 )
-NEXT_KEY = 85
+NEXT_KEY = 98
 RETIRED_KEYS: frozenset[int] = frozenset({28, 29, 30, 31, 32, 33, 34})
 
 

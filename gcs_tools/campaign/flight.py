@@ -19,7 +19,8 @@ import time
 import traceback
 from pathlib import Path
 
-from firmware_py.storage.param_table import CONTROLLERS, TABLE
+from firmware_py.storage.param_table import TABLE
+from quadsitl_common.controllers import controller_settings
 from quadsitl_common.geodesy import geodetic_to_ned
 from quadsitl_common.mission_items import (AMSL_FRAMES, CMD_NAV_LOITER_TIME, CMD_NAV_LOITER_TO_ALT,
                                            CMD_NAV_LOITER_TURNS, CMD_NAV_LOITER_UNLIM, CMD_NAV_WAYPOINT,
@@ -42,6 +43,8 @@ def command_lines(campaign, row: dict) -> tuple[list[str], list[str]]:
     firmware = [f"--board={row.get('board', campaign.board)}", f"--commands={campaign.commands}"]
     if campaign.mission_home is not None:
         plant.append("--home=" + ",".join(repr(float(v)) for v in campaign.mission_home))
+    if "controller" in row:       # its settings before any param.* axis, which may refine them
+        firmware += [f"--param={item}" for item in controller_settings(row["controller"])]
     for name, value in row.items():
         if name == "wind_ned_m_s":
             plant.append("--wind=" + ",".join(repr(float(v)) for v in value))
@@ -53,8 +56,6 @@ def command_lines(campaign, row: dict) -> tuple[list[str], list[str]]:
             plant.append(f"--set=battery.initial_soc={json.dumps(value)}")
         elif name.startswith("airframe."):
             plant.append(f"--set={name[len('airframe.'):]}={json.dumps(value)}")
-        elif name == "controller":
-            firmware.append(f"--param=CTRL_TYPE={CONTROLLERS[value]}")
         elif name.startswith("param."):
             firmware.append(f"--param={name[len('param.'):]}={value!r}")
     return plant, firmware

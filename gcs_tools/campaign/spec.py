@@ -42,7 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_py.storage.param_table import CONTROLLERS, TABLE
+from firmware_py.storage.param_table import TABLE
+from quadsitl_common.controllers import VARIANTS
 
 from ..file_limits import CAMPAIGN_FILE_MAX_BYTES, read_text_limited
 from .criteria import CRITERIA, METRICS
@@ -60,7 +61,7 @@ SCALAR_AXES = {
     "disturbance": "the plant's --disturbance 'T:AX,AY,AZ;...' [s: m/s^2 NED]",
     "battery_soc": "the plant's battery.initial_soc (state of charge, 0-1)",
     "board": "the firmware's --board (mega2560 or pixhawk)",
-    "controller": "the firmware's CTRL_TYPE by name (" + ", ".join(CONTROLLERS) + ")",
+    "controller": "the firmware's controller by name (" + ", ".join(VARIANTS) + ")",
 }
 BOARDS = ("mega2560", "pixhawk")
 CAMPAIGN_KEYS = {"name", "seed", "duration_s", "mission", "commands", "board", "description"}
@@ -180,7 +181,7 @@ def _check_values(path, axis: Axis, nominal=None) -> None:
         elif name == "board":
             ok = v in BOARDS
         elif name == "controller":
-            ok = v in CONTROLLERS
+            ok = isinstance(v, str) and v in VARIANTS
         else:                                   # airframe.GROUP.KEY: same shape as the nominal
             ok = (isinstance(v, list) and isinstance(nominal, list) and len(v) == len(nominal)
                   and all(map(_finite_number, v))) or (_finite_number(v) and not isinstance(nominal, list))

@@ -28,8 +28,15 @@ def test_a_row_is_the_command_lines_quadsitl_sitl_would_pass(tmp_path):
     assert plant == ["--wind=-2.0,1.0,0.0", "--turbulence=0.5", "--disturbance=5:0.5,0,0",
                      "--set=battery.initial_soc=0.4", "--set=motors.c_kgf_per_v=[0.39, 0.4, 0.41, 0.398]"]
     assert firmware == ["--board=pixhawk", "--commands=1:arm;1.2:takeoff 2;8:land", "--param=CTRL_TYPE=1",
-                        "--param=MPC_XY_VEL_MAX=3.5"]
+                        "--param=ISMC_SWITCH=2", "--param=MPC_XY_VEL_MAX=3.5"]
     assert flight.command_lines(c, {"run_id": "r1"})[1][0] == "--board=mega2560"      # the campaign's board
+
+
+def test_a_controller_variant_is_its_settings_before_the_param_axes(tmp_path):
+    c = campaign(tmp_path)
+    _, firmware = flight.command_lines(c, {"run_id": "r0", "param.CTRL_DOB_W": 3.0, "controller": "pd-track-dob"})
+    assert firmware[2:] == ["--param=CTRL_TYPE=3", "--param=CTRL_TRACK=1", "--param=CTRL_DOB=1",
+                            "--param=CTRL_DOB_W=3.0"]
 
 
 def test_a_run_that_cannot_fly_is_an_error_row(tmp_path):

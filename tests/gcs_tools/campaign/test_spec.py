@@ -92,6 +92,16 @@ def test_the_shipped_examples_load():
     assert {a.name for a in sweep.axes} >= {"wind_ned_m_s", "airframe.body.mass_kg"}
 
 
+def test_the_controller_axis_takes_every_registry_name(tmp_path):
+    c = spec.load(write(tmp_path, """
+        [axes]
+        controller = ["lqr", "pd-track-dob", "smc-sat", "pid-opt"]
+    """))
+    assert [r["controller"] for r in c.rows()] == ["lqr", "pd-track-dob", "smc-sat", "pid-opt"]
+    with pytest.raises(spec.CampaignError, match="controller: value 3 .*pd-track-dob"):
+        spec.load(write(tmp_path, "[axes]\ncontroller = [3]\n"))     # a name, not the number
+
+
 def test_a_missing_file_says_so(tmp_path):
     with pytest.raises(spec.CampaignError, match="No such file"):
         spec.load(tmp_path / "none.toml")
