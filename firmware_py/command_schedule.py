@@ -9,8 +9,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+# verb -> how many arguments it takes at most
 VERBS = {"arm": 0, "disarm": 0, "takeoff": 1, "land": 0, "hold": 0, "mission": 1, "rtl": 0,
-         "attitude": 3}   # attitude ROLL PITCH YAW, degrees: hold it (ALTCTL, the attitude6 entries)
+         "attitude": 3,   # attitude ROLL PITCH YAW, degrees: hold it (ALTCTL, the attitude6 entries)
+         "circle": 3}     # circle [RADIUS_M [PERIOD_S [RISE_M]]]: seed 000's test circle (ORBIT) around
+                          # where the reference holds; omitted ones: 3 m, 18.85 s, 1 m up
 
 
 @dataclass(frozen=True)
@@ -57,7 +60,7 @@ class CommandSchedule:
                       "takeoff": lambda: cmd.takeoff(c.args[0] if c.args else None),
                       "land": lambda: cmd.land(), "hold": lambda: cmd.hold(),
                       "mission": lambda: cmd.mission_start(int(c.args[0]) if c.args else None),
-                      "rtl": lambda: cmd.rtl(),
+                      "rtl": lambda: cmd.rtl(), "circle": lambda: cmd.circle(*c.args),
                       "attitude": lambda: cmd.attitude_hold(*(math.radians(a) for a in
                                                               (c.args + (0.0, 0.0, 0.0))[:3]))}[c.verb]()
             self.vehicle.notify("info", f"scheduled {c.verb}: {result.outcome.name.lower()}"

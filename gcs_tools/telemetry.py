@@ -53,8 +53,16 @@ def severity_name(severity: int) -> str:
     return enum_name("MAV_SEVERITY", severity)
 
 
+# PX4 sub-modes pymavlink names only by their main mode: (main, sub) of custom_mode -> name
+PX4_SUB_MODE_NAMES = {(3, 1): "ORBIT"}      # POSCTL.ORBIT (px4_custom_mode.h): the circle
+
+
 def mode_name(heartbeat) -> str:
     """Flight mode of a HEARTBEAT: PX4 custom_mode main/sub decoded by pymavlink (``LOITER``, ``MISSION``)."""
+    if heartbeat.autopilot == M.MAV_AUTOPILOT_PX4:
+        sub = PX4_SUB_MODE_NAMES.get(((heartbeat.custom_mode >> 16) & 0xFF, (heartbeat.custom_mode >> 24) & 0xFF))
+        if sub is not None:
+            return sub
     return mavutil.mode_string_v10(heartbeat)
 
 

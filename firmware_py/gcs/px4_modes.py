@@ -9,16 +9,21 @@ from ..navigation.commander import NavState
 
 MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6, "STABILIZED": 7}
 AUTO_SUB = {"READY": 1, "TAKEOFF": 2, "LOITER": 3, "MISSION": 4, "RTL": 5, "LAND": 6}
+POSCTL_SUB = {"POSCTL": 0, "ORBIT": 1, "SLOW": 2}
+SUB = {"AUTO": AUTO_SUB, "POSCTL": POSCTL_SUB}      # the sub-mode names of each main mode
 
-# NavState -> (PX4 main, AUTO sub or None). IDLE on the ground reports AUTO.LOITER (Hold), as
-# PX4 does after boot.
+# NavState -> (PX4 main, sub or None). IDLE on the ground reports AUTO.LOITER (Hold), as PX4
+# does after boot; the circle (ORBIT) reports POSCTL.ORBIT, PX4's orbit mode.
 NAV_TO_PX4: dict[NavState, tuple[str, str | None]] = {
     NavState.IDLE: ("AUTO", "LOITER"), NavState.LOITER: ("AUTO", "LOITER"),
     NavState.MISSION: ("AUTO", "MISSION"), NavState.RTL: ("AUTO", "RTL"), NavState.LAND: ("AUTO", "LAND"),
-    NavState.TAKEOFF: ("AUTO", "TAKEOFF"), NavState.POSCTL: ("POSCTL", None), NavState.ALTCTL: ("ALTCTL", None)}
+    NavState.TAKEOFF: ("AUTO", "TAKEOFF"), NavState.POSCTL: ("POSCTL", None), NavState.ALTCTL: ("ALTCTL", None),
+    NavState.ORBIT: ("POSCTL", "ORBIT")}
 
 # (main number, sub number) -> the NavState that flies it. POSCTL sub modes 0 (POSCTL) and
-# 2 (SLOW) hold position; 1 (ORBIT) is not flown here. ALTCTL is entered by its own command.
+# 2 (SLOW) hold position; 1 (ORBIT) is not entered by DO_SET_MODE (PX4 starts an orbit with
+# MAV_CMD_DO_ORBIT, its centre and radius; here the circle is the `circle` command). ALTCTL is
+# entered by its own command.
 PX4_TO_NAV: dict[tuple[int, int | None], NavState] = {
     (MAIN["AUTO"], AUTO_SUB["LOITER"]): NavState.LOITER,
     (MAIN["AUTO"], AUTO_SUB["MISSION"]): NavState.MISSION,
@@ -30,7 +35,7 @@ PX4_TO_NAV: dict[tuple[int, int | None], NavState] = {
 
 
 def custom_mode(main: str, sub: str | None = None) -> int:
-    return (MAIN[main] << 16) | ((AUTO_SUB[sub] if sub else 0) << 24)
+    return (MAIN[main] << 16) | ((SUB[main][sub] if sub else 0) << 24)
 
 
 def decode(custom: int) -> tuple[int, int]:
@@ -46,5 +51,5 @@ def of_nav(nav: NavState) -> tuple[str, str | None]:
 def nav_state(main: int, sub: int) -> NavState | None:
     """The NavState that flies PX4 mode (main, sub) numbers; None if none does."""
     if main == MAIN["POSCTL"]:
-        return PX4_TO_NAV[(main, None)] if sub in (0, 2) else None
+        return PX4_TO_NAV[(main, None)] if sub in (POSCTL_SUB["POSCTL"], POSCTL_SUB["SLOW"]) else None
     return PX4_TO_NAV.get((main, sub))

@@ -1,19 +1,16 @@
 """Arming, flight modes and the flight state: PX4's commander, composing the navigation rooms.
 
 It owns the armed state, the navigation state (NavState) and home, answers commands with an
-outcome and a reason, and says where the reference flies. ``update(est)`` every tick steps the
-reference toward the target; ``navigate(est)`` at the navigator rate (the Vehicle: 50 Hz) makes
-the decisions: take-off done, mission items, RTL phases, touchdown, failsafes, the limits.
-Commands set the target at once; the reference follows it from the next tick.
+outcome and a reason, and says where the reference flies: ``update(est)`` every tick steps the
+reference toward the target (a command sets it at once, flown from the next tick); ``navigate(est)``
+at the navigator rate (50 Hz) decides: take-off done, mission items, RTL phases, touchdown, failsafes.
 
-    IDLE --arm/takeoff--> TAKEOFF --> LOITER <--> MISSION / POSCTL
+    IDLE --arm/takeoff--> TAKEOFF --> LOITER <--> MISSION / POSCTL / ORBIT (the circle, circle.py)
                  any flying state --> RTL (climb, return, land) --> IDLE (disarmed)
                  any flying state --> LAND --> IDLE (disarmed)
 
-The rooms return decisions and the commander acts on them: ``ref`` (reference.py), ``mission``
-(mission.py), ``feasibility.py``, ``preflight.py``, ``failsafes`` (failsafe.py), ``rtl.py``,
-``land.py``, ``camera`` (camera.py). It touches no link: the GCS mission service hands it a
-mission (``load_mission``) and reads ``mission`` back.
+The rooms (reference, mission, feasibility, preflight, failsafe, rtl, land, camera, circle) return
+decisions and the commander acts on them; it touches no link (a GCS service hands it the mission).
 """
 from __future__ import annotations
 
@@ -25,6 +22,7 @@ from quadsitl_common.rotations import wrap_pi
 
 from ..messages import Reference, StateEstimate
 from .camera import Camera
+from .circle import DEFAULT_PERIOD_S, DEFAULT_RADIUS_M, DEFAULT_RISE_M, Circle, circle_refusal
 from .failsafe import Action, Failsafe, FailsafeMonitor
 from .feasibility import mission_infeasible
 from .land import Landing, landed_state
@@ -62,8 +60,8 @@ class Commander:
         self.mission = Mission()
         self.camera = Camera()
         self.failsafes = FailsafeMonitor()
-        self._rtl = ReturnToLaunch()
-        self._land = Landing()
+        self._rtl, self._land = ReturnToLaunch(), Landing()
+        self._circle: Circle | None = None        # ORBIT's circle
         self.mission.set_state(MS_NOT_STARTED, in_mission=False)
 
     # ------------------------------------------------------------------ views
@@ -186,6 +184,15 @@ class Commander:
         self.ref.attitude_sp = (float(roll_rad), float(pitch_rad), wrap_pi(float(yaw_rad)))
         return CommandResult(Outcome.ACCEPTED)
 
+    def circle(self, radius_m: float = DEFAULT_RADIUS_M, period_s: float = DEFAULT_PERIOD_S,
+               rise_m: float = DEFAULT_RISE_M) -> CommandResult:
+        """ORBIT: seed 000's test circle around where the reference holds, until another command (circle.py)."""
+        why = circle_refusal(self.flying, self.nav, radius_m, period_s, rise_m)
+        if not why:
+            self._circle = Circle.around(self.ref, radius_m, period_s, rise_m)
+            self._switch(NavState.ORBIT, self.ref.tracker.pos)
+        return CommandResult(Outcome.DENIED, f"circle: {why}") if why else CommandResult(Outcome.ACCEPTED)
+
     def rtl(self) -> CommandResult:
         if not self.flying:
             return CommandResult(Outcome.DENIED, "RTL denied: not flying")
@@ -240,10 +247,9 @@ class Commander:
     def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, yaw_rad: float) -> CommandResult:
         """Fly to a point (NaN fields keep the current target's) and loiter there."""
         est = self.est
-        if not self.flying:
-            return CommandResult(Outcome.DENIED, "Reposition denied: not flying")
-        if est is None or est.origin is None:
-            return CommandResult(Outcome.DENIED, "Reposition denied: no global position")
+        why = "not flying" if not self.flying else "no global position" if est is None or est.origin is None else ""
+        if why:
+            return CommandResult(Outcome.DENIED, f"Reposition denied: {why}")
         target = self.ref.point_at(lat_deg, lon_deg, alt_amsl_m, est.origin)
         self._switch(NavState.LOITER, target, wrap_pi(yaw_rad) if finite(yaw_rad) else None)
         return CommandResult(Outcome.ACCEPTED)
@@ -251,11 +257,8 @@ class Commander:
     def land_start(self) -> CommandResult:
         """DO_LAND_START: fly the mission from its DO_LAND_START marker (PX4); denied without one."""
         seq = self.mission.land_start_seq()
-        if seq is None:
-            return CommandResult(Outcome.DENIED, "Land start denied: no DO_LAND_START in the mission")
-        if not self.flying:
-            return CommandResult(Outcome.DENIED, "Land start denied: not flying")
-        return self.mission_start(seq)
+        why = "no DO_LAND_START in the mission" if seq is None else None if self.flying else "not flying"
+        return CommandResult(Outcome.DENIED, f"Land start denied: {why}") if why else self.mission_start(seq)
 
     # ------------------------------------------------------------------ camera (camera.py)
     def start_capture(self, interval_s: float, count: float) -> CommandResult:
@@ -287,6 +290,8 @@ class Commander:
         if not self.flying or dt <= 0.0:
             return None
         self.camera.step(est)
+        if self.nav is NavState.ORBIT:
+            return self._circle.step(self.ref, est.time_us)
         return self.ref.step(est, dt, hold_attitude=self.nav is NavState.ALTCTL)
 
     def navigate(self, est: StateEstimate) -> None:

@@ -19,6 +19,7 @@ class NavState(Enum):
     RTL = "rtl"                 # AUTO.RTL
     LAND = "land"               # AUTO.LAND
     POSCTL = "posctl"           # POSCTL: without sticks it holds position, like LOITER
+    ORBIT = "orbit"             # POSCTL sub-mode Orbit: seed 000's test circle (navigation/circle.py)
     ALTCTL = "altctl"           # ALTCTL: a programmed attitude held, altitude held (seed 001 sec. 6.2)
 
 
