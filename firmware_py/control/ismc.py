@@ -1,4 +1,9 @@
-"""Integral sliding-mode cascade of seed 000 (Cardoso 2020, sec. 5.2.2, eq. 5.82-5.95), in NED.
+"""Integral sliding-mode cascade of seed 000 (Cardoso 2020, sec. 5.2.2, eq. 5.82-5.95), in NED,
+and with ``integral=False`` the plain SMC of sec. 5.2.1 (eq. 5.63-5.75):
+    s = e' + lambda e,   v = x_r'' - lambda e' - k sw(s / Phi),
+no integrators, so a constant disturbance d leaves the offset at which k sw(lambda e / Phi) = d.
+``drag_n_s_m`` (the airframe's linear drag, N s/m) adds the drag at the reference velocity,
+(c / m) x_r', to the virtual acceleration (0 = off, the seed's model has no drag).
 
 Surfaces (eq. 5.82-5.83, n = 3):  s = e' + 2 lambda e + lambda^2 int(e) dt,  e = x - x_r.
 Law (eq. 5.88-5.89, with -k sw(s) as in 5.89-5.95):
@@ -14,7 +19,7 @@ lambda^2 e_z + g) (eq. 5.95) becomes
     u1 = m (g - v_D) / (cos phi cos theta),  v_D = D_r'' - 2 lambda e_D' - lambda^2 e_D - k sw(s_D/Phi).
 v_N, v_E are the virtual accelerations u_x, u_y of eq. 5.93-5.94.
 
-Desired attitude (eq. 5.76-5.78). Seed 000 assumes psi ~ 0 (its translational model 3.14
+Desired attitude (eq. 5.76-5.78; the step itself is ``tilt.desired_tilt``). Seed 000 assumes psi ~ 0 (its translational model 3.14
 has no yaw); here (v_N, v_E) are rotated by the estimated yaw into the heading frame,
 a_f = c psi v_N + s psi v_E (forward), a_r = -s psi v_N + c psi v_E (right), so the
 law works at any heading. With u_z = g - v_D (the vertical specific thrust, the
@@ -67,6 +72,10 @@ from ..messages import Reference, StateEstimate
 from ..model import VehicleModel
 from .allocation import PlusAllocator
 from .common import ControlOutput, ErrorLimits, all_finite, get_switching
+from .siso import SampleClock
+from .tilt import TiltLimits, collective_n, desired_tilt, euler_rates
+
+__all__ = ["DesiredRateFilter", "Ismc", "SampleClock", "SlidingSurfaces", "TiltLimits"]
 
 DEG = math.pi / 180.0
 
@@ -74,42 +83,22 @@ DEG = math.pi / 180.0
 @dataclass(frozen=True)
 class SlidingSurfaces:
     """One loop's three surfaces (eq. 5.82-5.89): lambda [1/s], k, 1/Phi per axis, and the
-    bound on each integral of the error."""
+    bound on each integral of the error. a1, a0: the surface s = e' + a1 e + a0 int(e) and the
+    law's v = x_r'' - a1 e' - a0 e - k sw(s/Phi): (2 lambda, lambda^2) for the ISMC, (lambda, 0)
+    for the SMC (eq. 5.63, 5.68)."""
     lam: tuple[float, float, float]
     k: tuple[float, float, float]
     inv_phi: tuple[float, float, float]
     int_limit: float
+    a1: tuple[float, float, float]
+    a0: tuple[float, float, float]
 
-
-@dataclass(frozen=True)
-class TiltLimits:
-    """The outer loop's thrust-direction limits, precomputed from ``max_tilt_rad``."""
-    max_tilt_rad: float
-    tan_tilt: float
-    min_cos: float             # floor of cos(phi) cos(theta) in u1
-    uz_min: float              # vertical specific thrust range [m/s^2]
-    uz_max: float
-
-
-class SampleClock:
-    """dt from the sample timestamps, clamped to [0, max_s]; ``nominal_s`` after a reset."""
-
-    def __init__(self, nominal_s: float, max_s: float) -> None:
-        self.nominal_s = nominal_s
-        self.max_s = max_s
-        self.prev_us: int | None = None
-
-    def reset(self) -> None:
-        self.prev_us = None
-
-    def dt_s(self, time_us: int) -> float:
-        if self.prev_us is None:
-            dt = self.nominal_s
-        else:
-            dt = (time_us - self.prev_us) * 1e-6
-            dt = 0.0 if dt < 0.0 else self.max_s if dt > self.max_s else dt
-        self.prev_us = time_us
-        return dt
+    @classmethod
+    def make(cls, lam, k, inv_phi, int_limit: float, integral: bool) -> "SlidingSurfaces":
+        if integral:
+            return cls(lam, k, inv_phi, int_limit, tuple(2.0 * v for v in lam),
+                       tuple(v * v for v in lam))
+        return cls(lam, k, inv_phi, int_limit, lam, (0.0, 0.0, 0.0))
 
 
 class DesiredRateFilter:
@@ -174,6 +163,7 @@ class Ismc:
                  pos_int_limit_m_s: float = 2.0, att_int_limit_rad_s: float = 0.2,
                  desired_rates: str = "zero", desired_rate_tau_s: float = 0.05,
                  dt_nominal_s: float = 0.0025, dt_max_s: float = 0.02,
+                 integral: bool = True, drag_n_s_m: float = 0.0,
                  armed: bool = False):
         positive = dict(lambda_pos=lambda_pos, lambda_alt=lambda_alt, lambda_att=lambda_att,
                         lambda_yaw=lambda_yaw, phi_pos=phi_pos, phi_alt=phi_alt, phi_att=phi_att,
@@ -186,7 +176,8 @@ class Ismc:
         for name, v in positive.items():
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} must be positive and finite, got {v!r}")
-        for name, v in dict(k_pos=k_pos, k_alt=k_alt, k_att=k_att, k_yaw=k_yaw).items():
+        for name, v in dict(k_pos=k_pos, k_alt=k_alt, k_att=k_att, k_yaw=k_yaw,
+                            drag_n_s_m=drag_n_s_m).items():
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {v!r}")
         if max_yaw_err_rad > math.pi:
@@ -199,14 +190,17 @@ class Ismc:
         self.alloc = PlusAllocator(model)
         self.sw = get_switching(switching)
         self.switching = switching
-        self.pos = SlidingSurfaces((lambda_pos, lambda_pos, lambda_alt),       # N, E, D
-                                   (k_pos, k_pos, k_alt),
-                                   (1.0 / phi_pos, 1.0 / phi_pos, 1.0 / phi_alt), pos_int_limit_m_s)
-        self.att = SlidingSurfaces((lambda_att, lambda_att, lambda_yaw),       # phi, theta, psi
-                                   (k_att, k_att, k_yaw),
-                                   (1.0 / phi_att, 1.0 / phi_att, 1.0 / phi_yaw), att_int_limit_rad_s)
-        self.tilt = TiltLimits(max_tilt_rad, math.tan(max_tilt_rad), math.cos(max_tilt_rad) ** 2,
-                               0.25 * model.g, 2.0 * model.g)
+        self.integral = bool(integral)
+        self.pos = SlidingSurfaces.make((lambda_pos, lambda_pos, lambda_alt),       # N, E, D
+                                        (k_pos, k_pos, k_alt),
+                                        (1.0 / phi_pos, 1.0 / phi_pos, 1.0 / phi_alt),
+                                        pos_int_limit_m_s, self.integral)
+        self.att = SlidingSurfaces.make((lambda_att, lambda_att, lambda_yaw),       # phi, theta, psi
+                                        (k_att, k_att, k_yaw),
+                                        (1.0 / phi_att, 1.0 / phi_att, 1.0 / phi_yaw),
+                                        att_int_limit_rad_s, self.integral)
+        self.drag_per_kg = drag_n_s_m / model.mass_kg          # 1/s
+        self.tilt = TiltLimits.from_tilt(max_tilt_rad, model.g)
         self.limits = ErrorLimits(max_pos_err_m, max_alt_err_m, max_yaw_err_rad)
         self.rate_filter = DesiredRateFilter(desired_rates, desired_rate_tau_s)
         self.clock = SampleClock(dt_nominal_s, dt_max_s)
@@ -276,43 +270,32 @@ class Ismc:
             e[2] = limits.max_alt_err_m if e[2] > 0.0 else -limits.max_alt_err_m
         ip = self.int_pos
         lim = surf.int_limit
+        integral = self.integral
+        drag = self.drag_per_kg
         acc = [0.0, 0.0, 0.0]
         s_out = [0.0, 0.0, 0.0]
         for j in range(3):
-            if h_free if j < 2 else v_free:
+            if integral and (h_free if j < 2 else v_free):
                 i_j = ip[j] + e[j] * dt
                 ip[j] = -lim if i_j < -lim else lim if i_j > lim else i_j
-            lam = surf.lam[j]
+            a1, a0 = surf.a1[j], surf.a0[j]
             de = vel[j] - ref.vel_ned_m_s[j]
-            s = de + 2.0 * lam * e[j] + lam * lam * ip[j]
+            s = de + a1 * e[j] + a0 * ip[j]
             s_out[j] = s
-            acc[j] = (ref.accel_ned_m_s2[j] - 2.0 * lam * de - lam * lam * e[j]
+            acc[j] = (ref.accel_ned_m_s2[j] - a1 * de - a0 * e[j]
                       - surf.k[j] * sw(s * surf.inv_phi[j]))
+            if drag:                   # the airframe's drag at the reference velocity
+                acc[j] += drag * ref.vel_ned_m_s[j]
         self.s_pos = (s_out[0], s_out[1], s_out[2])
 
         # ---- desired roll/pitch (eq. 5.76-5.78, heading frame, Z-Y-X)
-        uz = g - acc[2]
-        uz = tilt.uz_min if uz < tilt.uz_min else tilt.uz_max if uz > tilt.uz_max else uz
-        cpsi, spsi = math.cos(psi), math.sin(psi)
-        a_f = cpsi * acc[0] + spsi * acc[1]
-        a_r = -spsi * acc[0] + cpsi * acc[1]
-        a_h = math.hypot(a_f, a_r)
-        a_lim = uz * tilt.tan_tilt
-        if a_h > a_lim:
-            k = a_lim / a_h
-            a_f *= k
-            a_r *= k
-        theta_d = math.atan2(-a_f, uz)
-        phi_d = math.atan2(a_r * math.cos(theta_d), uz)
+        phi_d, theta_d, uz = desired_tilt(acc[0], acc[1], acc[2], psi, g, tilt)
         psi_d = ref.yaw_rad
         dphi_d, dtheta_d = self.rate_filter.update(phi_d, theta_d, dt)
         self.desired_euler = (phi_d, theta_d, psi_d)
 
         # ---- inner loop: attitude surfaces (eq. 5.90-5.92)
-        cphi, sphi = math.cos(phi), math.sin(phi)
-        cth = math.cos(theta)
-        qs_rc = q * sphi + r * cphi
-        eul_rate = (p + math.tan(theta) * qs_rc, q * cphi - r * sphi, qs_rc / cth)   # eq. 3.27
+        eul_rate = euler_rates(phi, theta, p, q, r)                                  # eq. 3.27
         epsi = wrap_pi(psi - psi_d)
         yaw_free = -limits.max_yaw_err_rad <= epsi <= limits.max_yaw_err_rad
         if not yaw_free:
@@ -325,22 +308,19 @@ class Ismc:
         va = [0.0, 0.0, 0.0]
         s_out = [0.0, 0.0, 0.0]
         for j in range(3):
-            if j < 2 or yaw_free:
+            if integral and (j < 2 or yaw_free):
                 i_j = ia[j] + ea[j] * dt
                 ia[j] = -lim if i_j < -lim else lim if i_j > lim else i_j
-            lam = surf.lam[j]
-            s = dea[j] + 2.0 * lam * ea[j] + lam * lam * ia[j]
+            a1, a0 = surf.a1[j], surf.a0[j]
+            s = dea[j] + a1 * ea[j] + a0 * ia[j]
             s_out[j] = s
-            va[j] = -2.0 * lam * dea[j] - lam * lam * ea[j] - surf.k[j] * sw(s * surf.inv_phi[j])
+            va[j] = -a1 * dea[j] - a0 * ea[j] - surf.k[j] * sw(s * surf.inv_phi[j])
         self.s_att = (s_out[0], s_out[1], s_out[2])
         ixx, iyy, izz = self.model.inertia_kg_m2
         tx = ixx * va[0] - (iyy - izz) * q * r
         ty = iyy * va[1] - (izz - ixx) * r * p
         tz = izz * va[2] - (ixx - iyy) * p * q
-        cc = cphi * cth
-        if cc < tilt.min_cos:
-            cc = tilt.min_cos
-        thrust = self.model.mass_kg * uz / cc
+        thrust = collective_n(self.model.mass_kg, uz, math.cos(phi), math.cos(theta), tilt)
         self.thrust_n = thrust
         self.torque_nm = (tx, ty, tz)
 
