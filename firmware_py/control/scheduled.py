@@ -16,7 +16,9 @@ and the law of eq. 6.11 / 6.30 flies the entry of the current reference. Here:
   stepped) and the step actually output.
 * **Position entries** (``full12``, ``full12i``): position and velocity errors in the heading
   frame, clamped horizontal/vertical/yaw errors, reference acceleration as tilt and collective
-  feed-forward. ``full12i`` adds the integrals of the N, E, D and
+  feed-forward, plus the airframe's linear drag at the reference velocity (``drag_n_s_m``:
+  a_ff = a_ref + (D / m) v_ref, NED), which the linearised model (no drag) would otherwise leave
+  to the position error: on a 4 m/s line the vehicle sat ~0.39 m behind its reference. ``full12i`` adds the integrals of the N, E, D and
   yaw errors (integrated in NED so a yaw turn does not rotate a held disturbance, rotated
   into the heading frame when applied); the integration stops while a motor saturates or an
   error sits at its clamp, and each integral is bounded (anti-windup).
@@ -93,19 +95,23 @@ class ScheduledStateFeedback:
     blend_s : time constant of the bumpless offset [s] (0: switch at once).
     battery_weighting : Bar-Shalom entries take M from the packs in flight (eq. 6.44).
     gramian_s : Gramian entries reach a new reference in this time [s].
+    drag_n_s_m : the airframe's linear drag [N s/m], fed forward at the reference velocity.
     """
 
     def __init__(self, entries: list[GainEntry], model: VehicleModel, *, dt_s: float,
                  blend_s: float = DEFAULT_BLEND_S, max_pos_err_m: float = DEFAULT_MAX_POS_ERR_M,
                  max_alt_err_m: float = DEFAULT_MAX_ALT_ERR_M,
                  max_yaw_err_rad: float = DEFAULT_MAX_YAW_ERR_RAD,
-                 battery_weighting: bool = False, gramian_s: float = 5.0, armed: bool = False):
+                 battery_weighting: bool = False, gramian_s: float = 5.0, drag_n_s_m: float = 0.0,
+                 armed: bool = False):
         if not entries:
             raise ValueError("the gain table has no entries")
         if not (dt_s > 0.0 and blend_s >= 0.0 and gramian_s > 0.0):
             raise ValueError("dt, blend and Gramian times must be positive")
         if not (max_pos_err_m > 0.0 and max_alt_err_m > 0.0 and 0.0 < max_yaw_err_rad <= math.pi):
             raise ValueError("error limits must be positive (yaw at most pi)")
+        if not (math.isfinite(drag_n_s_m) and drag_n_s_m >= 0.0):
+            raise ValueError(f"drag must be finite and >= 0 N s/m, not {drag_n_s_m}")
         self.entries = list(entries)
         self._flat: list[FlatEntry] = []
         for i, e in enumerate(self.entries):
@@ -119,6 +125,7 @@ class ScheduledStateFeedback:
         self.limits = ErrorLimits(float(max_pos_err_m), float(max_alt_err_m), float(max_yaw_err_rad))
         self.battery_weighting = battery_weighting
         self.gramian_s = float(gramian_s)
+        self._drag_per_kg = float(drag_n_s_m) / model.mass_kg     # [1/s]
         self._ff_down = tuple(-model.mass_kg / (4.0 * model.g * c) for c in model.c_kgf_per_v)
         b = 4.0 * float(np.mean(model.c_kgf_per_v)) * model.g / model.mass_kg   # W' per common volt
         w = ALT_HOLD_OMEGA
@@ -283,6 +290,8 @@ class ScheduledStateFeedback:
         if not all_finite((pn, pe, pd, vn, ve, vd, phi, theta, psi, p, q, r, rn, re, rd,
                            vrn, vre, vrd, an, ae, ad, ref.yaw_rad, ref.yaw_rate_rad_s)):
             return None, None
+        kd = self._drag_per_kg        # the thrust must also cancel the drag at the reference velocity
+        an, ae, ad = an + kd * vrn, ae + kd * vre, ad + kd * vrd
         c, s = math.cos(psi), math.sin(psi)
         en, ee, ed = pn - rn, pe - re, pd - rd
         eh = math.hypot(en, ee)

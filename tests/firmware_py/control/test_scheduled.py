@@ -220,3 +220,46 @@ def test_a_non_finite_estimate_at_a_gramian_switch_gives_hover_volts_and_no_plan
     assert out.nonfinite and out.volts_v == pytest.approx(HOVER) and c.active == 0
     assert not c.update(est(pos=(0.0, 0.0, -1.0)), Reference((1.0, 0.0, -1.0))).nonfinite
     assert c.active == 1
+
+
+def _line_4_m_s(t0=6.0, v=4.0, acc=2.0):
+    """Hold 2 m up, then north along a straight line, ramped at `acc` to `v` from t0."""
+    ta = v / acc
+
+    def ref(t: float) -> Reference:
+        s = t - t0
+        if s <= 0.0:
+            return Reference((0.0, 0.0, -2.0))
+        if s < ta:
+            return Reference((0.5 * acc * s * s, 0.0, -2.0), (acc * s, 0.0, 0.0), (acc, 0.0, 0.0))
+        return Reference((0.5 * acc * ta * ta + v * (s - ta), 0.0, -2.0), (v, 0.0, 0.0))
+    return ref
+
+
+@pytest.mark.parametrize("drag_n_s_m, lag_min_m, lag_max_m", [(0.0, 0.10, 1.0), (0.10, -0.01, 0.01)])
+def test_the_airframe_drag_is_fed_forward_so_a_4_m_s_line_is_flown_without_lag(drag_n_s_m, lag_min_m, lag_max_m):
+    """Issue 13: nothing fed the drag forward, so a law without integral action sat behind its
+    reference by the position error whose feedback balances D v (here 0.18 m at 4 m/s)."""
+    from tests.firmware_py.control.closed_loop import fly
+    entry = design_table("full12", "dlqr", ["hover"], DEFAULT_MODEL, dt=DT)[0].entry    # no integral
+    c = ScheduledStateFeedback([entry], DEFAULT_MODEL, dt_s=DT, drag_n_s_m=drag_n_s_m)
+    ref = _line_4_m_s()
+    tr = fly(c, ref, 16.0)                          # the plant's airframe: D = 0.10 N s/m
+    w = tr.window(12.0)
+    lag = np.array([ref(t).pos_ned_m[0] for t in tr.t[w]]) - tr.pos[w, 0]
+    assert abs(tr.vel[w, 0].mean() - 4.0) < 0.01
+    assert lag_min_m < lag.mean() < lag_max_m
+
+
+def test_drag_feed_forward_tilts_into_the_reference_velocity_and_climbs_harder():
+    still = StateFeedback(GAINS, DEFAULT_MODEL, armed=True, drag_n_s_m=0.1)
+    moving = StateFeedback(GAINS, DEFAULT_MODEL, armed=True, drag_n_s_m=0.1)
+    base = still.update(est(), REF).volts_v
+    north = moving.update(est(vel=(4.0, 0.0, 0.0)), Reference(REF.pos_ned_m, (4.0, 0.0, 0.0))).volts_v
+    assert base == pytest.approx(HOVER, abs=1e-6)
+    assert north[2] - north[0] > 0.0          # nose down to push north: back motor harder than front
+    up = StateFeedback(GAINS, DEFAULT_MODEL, armed=True, drag_n_s_m=0.1).update(
+        est(vel=(0.0, 0.0, -1.0)), Reference(REF.pos_ned_m, (0.0, 0.0, -1.0))).volts_v
+    assert min(up) > max(HOVER)              # climbing against the drag takes more thrust
+    with pytest.raises(ValueError, match="drag"):
+        StateFeedback(GAINS, DEFAULT_MODEL, drag_n_s_m=-0.1)
