@@ -18,7 +18,8 @@ and the law of eq. 6.11 / 6.30 flies the entry of the current reference. Here:
   frame, clamped horizontal/vertical/yaw errors, reference acceleration as tilt and collective
   feed-forward, plus the airframe's linear drag at the reference velocity (``drag_n_s_m``:
   a_ff = a_ref + (D / m) v_ref, NED), which the linearised model (no drag) would otherwise leave
-  to the position error: on a 4 m/s line the vehicle sat ~0.39 m behind its reference. ``full12i`` adds the integrals of the N, E, D and
+  to the position error: on a 4 m/s line a full12 entry sat 0.18 m behind its reference, and a
+  full12i entry's integrals had to build the drag up first. ``full12i`` adds the integrals of the N, E, D and
   yaw errors (integrated in NED so a yaw turn does not rotate a held disturbance, rotated
   into the heading frame when applied); the integration stops while a motor saturates or an
   error sits at its clamp, and each integral is bounded (anti-windup).
