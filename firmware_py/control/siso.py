@@ -1,18 +1,20 @@
 """One axis of a linear compensator in plain floats, and the sample clock of the control laws.
 
-A compensator C(s) of seed 000 sec. 5.1 (PD, lead, PID) is flown in its partial fractions
-(``design.seed000.Compensator.partial_fractions``):
-    u = D e + Kd (r' - y') + sum_i c_i x_i + c_I x_I,
-    x_i' = -p_i x_i + e   (first-order lags),   x_I' = e   (the integrator),   e = r - y.
-The derivative term (PD only: K(s + z) is improper) uses the measured rate y' and the
-reference's rate r', so nothing noisy is differentiated. Each lag is discretised exactly for an
-input held over the sample (ZOH: x+ = a x + b e, a = exp(-p dt), b = (1 - a) / p), the
-integrator by x_I+ = x_I + dt e; the output uses the state before the update, so the discrete
-loop is the ZOH equivalent that ``design.seed000.cascade_problem`` checks. The coefficients are
-recomputed only when dt changes (lockstep: never).
+A compensator C(s) of seed 000 sec. 5.1 (PD, lead, PID) is flown in its *rate form*
+(``design.seed000.Compensator.rate_form``): each first-order lag of its partial fractions,
+c / (s + p) acting on e, is written (c / p) e - (c / p) [s / (s + p)] e, and s e = e' is taken
+from the measured rate, so
+    u = P e + I x_I + Kd e' + sum_i g_i x_i,   x_i' = -p_i x_i + e',   x_I' = e,
+    e = r - y,   e' = r' - y'  (the reference's rate minus the measured rate).
+That is C(s) exactly, nothing noisy is differentiated (K(s + z) of the PD is Kd e'), and when the
+caller clamps a large error e the rate terms still damp (a far set point gives a cruise, not an
+acceleration without end). Each lag is discretised exactly for an input held over the sample
+(x+ = a x + b e', a = exp(-p dt), b = (1 - a) / p), the integrator by x_I+ = x_I + dt e; the
+output uses the state before the update, so the discrete loop is the one that
+``design.seed000.cascade_problem`` checks. The coefficients are recomputed only when dt changes.
 
 Integrator: conditional integration (the caller says when its error was clamped) and a clamp
-on its contribution c_I x_I to ``int_limit`` in output units (m/s^2, rad/s^2), so a slow zero
+on its contribution I x_I to ``int_limit`` in output units (m/s^2, rad/s^2), so a slow zero
 such as PID-opt's 0.092 rad/s cannot wind up without bound.
 """
 from __future__ import annotations
@@ -50,13 +52,13 @@ class SampleClock:
 class SisoSection:
     """One axis of C(s): ``update(e, de, dt, integrate) -> u`` (see the module docstring)."""
 
-    def __init__(self, fractions, int_limit: float) -> None:
-        self.derivative = fractions.derivative
-        self.direct = fractions.direct
-        self.poles = tuple(p for p, _ in fractions.lags)
-        self.residues = tuple(c for _, c in fractions.lags)
-        self.c_int = fractions.integral
-        # the bound on x_I that keeps |c_I x_I| <= int_limit
+    def __init__(self, form, int_limit: float) -> None:
+        self.proportional = form.proportional
+        self.derivative = form.derivative
+        self.c_int = form.integral
+        self.poles = tuple(p for p, _ in form.lags)
+        self.gains = tuple(g for _, g in form.lags)
+        # the bound on x_I that keeps |I x_I| <= int_limit
         self.x_int_limit = int_limit / abs(self.c_int) if self.c_int else 0.0
         self._dt = -1.0
         self._ab: tuple[tuple[float, float], ...] = ()
@@ -70,11 +72,12 @@ class SisoSection:
         if dt != self._dt:
             self._dt = dt
             self._ab = tuple(lag_coeffs(p, dt) for p in self.poles)
-        u = self.direct * e + self.derivative * de + self.c_int * self.x_int
+        u = self.proportional * e + self.derivative * de + self.c_int * self.x_int
         x = self.x
+        gains = self.gains
         for i, (a, b) in enumerate(self._ab):
-            u += self.residues[i] * x[i]
-            x[i] = a * x[i] + b * e
+            u += gains[i] * x[i]
+            x[i] = a * x[i] + b * de
         if integrate and self.c_int:
             xi = self.x_int + e * dt
             lim = self.x_int_limit
@@ -83,5 +86,5 @@ class SisoSection:
 
     @property
     def integral_output(self) -> float:
-        """The integrator's present contribution c_I x_I (output units)."""
+        """The integrator's present contribution I x_I (output units)."""
         return self.c_int * self.x_int

@@ -98,6 +98,15 @@ class PartialFractions(NamedTuple):
     integral: float
 
 
+class RateForm(NamedTuple):
+    """C(s) = proportional + integral / s + derivative s + sum gain s / (s + pole), the last
+    terms fed the rate e' (see ``siso``)."""
+    proportional: float
+    integral: float
+    derivative: float
+    lags: tuple[tuple[float, float], ...]     # (pole, gain on the lagged rate)
+
+
 @dataclass(frozen=True)
 class Compensator:
     """C(s) = gain prod(s + z) / (s^integrator prod(s + p)) for the normalised plant 1/s^2;
@@ -139,6 +148,12 @@ class Compensator:
         lags = tuple((p, float(np.polyval(r, -p) / np.polyval(dden, -p))) for p in self.poles)
         integral = float(np.polyval(r, 0.0) / np.polyval(dden, 0.0)) if self.integrator else 0.0
         return PartialFractions(float(q[0]), float(q[1]), lags, integral)
+
+    def rate_form(self) -> RateForm:
+        """c / (s + p) = c / p - (c / p) s / (s + p): the lags move onto the rate."""
+        pf = self.partial_fractions()
+        prop = pf.direct + sum(c / p for p, c in pf.lags)
+        return RateForm(prop, pf.integral, pf.derivative, tuple((p, -c / p) for p, c in pf.lags))
 
 
 def _gain_at(s_o: complex, zeros, poles, integrator: bool) -> float:
@@ -216,64 +231,65 @@ def design_cascade(kind: str, spec: LoopSpec = LoopSpec(), *, pid_pole_mult: flo
 
 # ---------------------------------------------------------------- the loops as flown
 def _discrete_comp(c: Compensator, dt: float):
-    """(Ac, Bc, Cc, Dc, Kd) of the sampled compensator exactly as ``siso.SisoSection`` runs it."""
-    pf = c.partial_fractions()
-    n = len(pf.lags) + int(c.integrator)
-    ac, bc, cc = np.zeros((n, n)), np.zeros(n), np.zeros(n)
-    for i, (p, res) in enumerate(pf.lags):
-        ac[i, i], bc[i] = lag_coeffs(p, dt)
-        cc[i] = res
+    """The sampled compensator exactly as ``siso.SisoSection`` runs it: states x (lags, then the
+    integrator), x+ = ac x + b_e e + b_de e', u = cc x + prop e + kd e'."""
+    rf = c.rate_form()
+    n = len(rf.lags) + int(c.integrator)
+    ac, b_e, b_de, cc = np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(n)
+    for i, (p, gain) in enumerate(rf.lags):
+        ac[i, i], b_de[i] = lag_coeffs(p, dt)
+        cc[i] = gain
     if c.integrator:
-        ac[-1, -1], bc[-1], cc[-1] = 1.0, dt, pf.integral
-    return ac, bc, cc, pf.direct, pf.derivative
+        ac[-1, -1], b_e[-1], cc[-1] = 1.0, dt, rf.integral
+    return ac, b_e, b_de, cc, rf.proportional, rf.derivative
 
 
 def _max_abs_eig(m: np.ndarray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(m))))
 
 
+def _closed_loop(ap, bp, loops, n_plant: int, dt: float) -> np.ndarray:
+    """x+ = M x for the plant (ap, bp: input u of the innermost loop) and the chain of loops,
+    outermost first: (compensator, index of its measured output, index of its measured rate);
+    each loop's reference is the previous loop's output (the outermost's is 0) and its
+    reference rate is taken as 0 (the law has none for a computed reference)."""
+    comps = [_discrete_comp(c, dt) for c, _, _ in loops]
+    sizes = [len(cc) for _, _, _, cc, _, _ in comps]
+    n = n_plant + sum(sizes)
+    m = np.zeros((n, n))
+    ref = np.zeros(n)                              # the outermost reference: 0
+    start = n_plant
+    for (ac, b_e, b_de, cc, prop, kd), (_, iy, idy), size in zip(comps, loops, sizes):
+        sl = slice(start, start + size)
+        e = ref.copy(); e[iy] -= 1.0
+        de = np.zeros(n); de[idy] = -1.0
+        out = prop * e + kd * de
+        out[sl] += cc
+        m[sl, :] = np.outer(b_e, e) + np.outer(b_de, de)
+        m[sl, sl] += ac
+        ref = out
+        start += size
+    m[:n_plant, :n_plant] = ap
+    m[:n_plant, :] += np.outer(bp, ref)
+    return m
+
+
+
 def attitude_loop_radius(c: Compensator, dt: float) -> float:
-    """max |z| of the sampled attitude loop C(s)/s^2 (ZOH plant, derivative on the measured rate)."""
-    ac, bc, cc, d, kd = _discrete_comp(c, dt)
+    """max |z| of the sampled attitude loop C(s)/s^2 (ZOH plant; rates measured)."""
     ap = np.array([[1.0, dt], [0.0, 1.0]])
     bp = np.array([dt * dt / 2.0, dt])
-    n = len(bc)
-    # e = -y, u = -d y - kd y' + cc x
-    ku = np.array([-d, -kd])
-    m = np.zeros((2 + n, 2 + n))
-    m[:2, :2] = ap + np.outer(bp, ku)
-    m[:2, 2:] = np.outer(bp, cc)
-    m[2:, :2] = np.outer(bc, [-1.0, 0.0])
-    m[2:, 2:] = ac
-    return _max_abs_eig(m)
+    return _max_abs_eig(_closed_loop(ap, bp, [(c, 0, 1)], 2, dt))
 
 
 def position_loop_radius(design: CascadeDesign, dt: float) -> float:
     """max |z| of the sampled cascade: position p'' = y_a (the attitude in acceleration units,
-    the exact inversion of the law), y_a'' = u, inner C_att on v - y_a (its reference's rate taken
-    as zero, as LinearCascade does), outer C_pos on -p (its derivative on the measured velocity)."""
-    aa, ba, ca, da, kda = _discrete_comp(design.attitude, dt)
-    ao, bo, co, do, kdo = _discrete_comp(design.position, dt)
-    na, no = len(ba), len(bo)
+    the law's exact inversion), y_a'' = u; the outer loop on p (rate: the measured velocity),
+    the inner on v - y_a (rate: the measured attitude rate, the reference's rate taken as 0)."""
     ap = np.array([[1.0, dt, dt ** 2 / 2, dt ** 3 / 6], [0.0, 1.0, dt, dt ** 2 / 2],
                    [0.0, 0.0, 1.0, dt], [0.0, 0.0, 0.0, 1.0]])
     bp = np.array([dt ** 4 / 24, dt ** 3 / 6, dt ** 2 / 2, dt])
-    n = 4 + no + na
-    io, ia = slice(4, 4 + no), slice(4 + no, n)
-    # outer: e_p = -p, v = -do p - kdo p' + co xo
-    ep = np.zeros(n); ep[0] = -1.0
-    v = np.zeros(n); v[0], v[1] = -do, -kdo; v[io] = co
-    # inner: e_a = v - y_a, u = da e_a - kda y_a' + ca xa
-    ea = v.copy(); ea[2] -= 1.0
-    u = da * ea; u[3] -= kda; u[ia] += ca
-    m = np.zeros((n, n))
-    m[:4, :4] = ap
-    m[:4, :] += np.outer(bp, u)
-    m[io, :] = np.outer(bo, ep)
-    m[io, io] += ao
-    m[ia, :] = np.outer(ba, ea)
-    m[ia, ia] += aa
-    return _max_abs_eig(m)
+    return _max_abs_eig(_closed_loop(ap, bp, [(design.position, 0, 1), (design.attitude, 2, 3)], 4, dt))
 
 
 def cascade_problem(design: CascadeDesign, dt_s: float) -> str | None:

@@ -134,3 +134,13 @@ def test_a_pd_too_fast_for_the_sample_rate_is_refused():
     msg = cascade_problem(fast, 1 / 400)
     assert msg.startswith("PD (CTRL_TYPE 3): attitude loop unstable at 400 Hz")
     assert cascade_problem(replace(d, attitude=replace(d.attitude, gain=200.0)), 1 / 400) is None
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_rate_form_is_the_transfer_function(kind):
+    c = design_compensator(kind)
+    rf = c.rate_form()
+    for s in (1j, -0.5 + 3j, 20.0 + 0j):
+        v = rf.proportional + rf.integral / s + rf.derivative * s
+        v += sum(g * s / (s + p) for p, g in rf.lags)
+        assert v == pytest.approx(c.at(s), rel=1e-9)
