@@ -4,6 +4,11 @@ interval commands, REQUEST_MESSAGE, and CAMERA_TRIGGER for each photo the naviga
 Streams are per link (``LinkState.intervals_us``), changed by MAV_CMD_SET_MESSAGE_INTERVAL
 (interval -1 disables, 0 restores the default) and read by MAV_CMD_GET_MESSAGE_INTERVAL.
 Any streamable message can also be asked for once with MAV_CMD_REQUEST_MESSAGE.
+
+A stream is sampled at multiples of its interval on the firmware clock (``next_multiple``), after
+a SET_MESSAGE_INTERVAL too: the sample times do not depend on the tick a request arrived at
+(wall-clock timing), so two identical lockstep runs log the same samples; after a pause the stream
+resumes at its next multiple, with no burst to catch up.
 """
 from __future__ import annotations
 
@@ -22,6 +27,12 @@ from .sources import StreamSources
 
 M = mavlink
 STREAMS = {**status.STREAMS, **state.STREAMS, "HOME_POSITION": home_position}   # message name -> builder
+
+
+def next_multiple(now_us: int, interval_us: int, *, inclusive: bool = False) -> int:
+    """The first multiple of ``interval_us`` after ``now_us`` (at or after it if ``inclusive``)."""
+    k = now_us // interval_us
+    return k * interval_us if inclusive and k * interval_us == now_us else (k + 1) * interval_us
 
 
 def _msgid_ok(x: float) -> bool:
@@ -68,8 +79,7 @@ class StreamService:
                 continue
             due = due_us.get(name, 0)
             if now >= due:
-                nxt = due + interval
-                due = due_us[name] = nxt if nxt > now else now + interval   # no burst after a pause
+                due = due_us[name] = next_multiple(now, interval)     # on the grid; no burst after a pause
                 msgs = built.get(name)
                 if msgs is None:
                     msgs = built[name] = self.build(name, ls.mav, now)
@@ -112,10 +122,14 @@ class StreamService:
             return CommandResult(Outcome.DENIED, f"Message interval {interval} not valid")
         if interval < 0:                               # PX4: any negative interval is "off"
             ls.set_interval(name, -1)
-        elif interval == 0:                        # back to the default (None: not a default stream)
-            ls.set_interval(name, default_intervals().get(name))
-        else:                                      # the first one now
-            ls.set_interval(name, min(max(int(interval), MIN_INTERVAL_US), MAX_INTERVAL_US), now=True)
+            return CommandResult(Outcome.ACCEPTED)
+        if interval == 0:                          # back to the default (None: not a default stream)
+            interval = default_intervals().get(name)
+        else:
+            interval = min(max(int(interval), MIN_INTERVAL_US), MAX_INTERVAL_US)
+        ls.set_interval(name, interval)
+        if interval is not None:                   # the first one at the next multiple, this tick included
+            ls.next_due_us[name] = next_multiple(now, interval, inclusive=True)
         return CommandResult(Outcome.ACCEPTED)
 
     def get_message_interval(self, c: Command, ls: LinkState, now: int) -> CommandResult:
