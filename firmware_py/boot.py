@@ -7,8 +7,10 @@ firmware carries on with defaults, so a wiped or damaged EEPROM still flies.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
-from quadsitl_common.controllers import CTRL_ISMC
+from quadsitl_common.controllers import (CTRL_ISMC, CTRL_LEAD, CTRL_LQR, CTRL_PD, CTRL_PID, CTRL_PID_OPT,
+                                         CTRL_SMC, controller_name)
 
 from .control.design.entry import MODELS, GainEntry
 from .control.pwm import PwmMapper
@@ -171,24 +173,72 @@ def load_gains(eeprom: Eeprom, params: ParamStore, model: VehicleModel, say,
     return GainTable(table)
 
 
-def controller_problem(params: ParamStore, gains: GainTable) -> str | None:
+# --- the controller (CTRL_TYPE, quadsitl_common/controllers.py) ---
+LINEAR_KINDS = {CTRL_PD: "pd", CTRL_LEAD: "lead", CTRL_PID: "pid", CTRL_PID_OPT: "pid-opt"}
+
+
+def _linear_inputs(params: ParamStore) -> tuple:
+    """(kind, LoopSpec fields, PID pole multiple, PID-opt tuning): what the cascade's design reads."""
+    g = params.get
+    return (LINEAR_KINDS[g("CTRL_TYPE")],
+            (g("LIN_RATE_MAX"), g("LIN_ATT_STEP"), g("LIN_OVERSHOOT"), g("LIN_SLOW")),
+            g("PID_POLE_MUL"), (g("PIDO_K"), g("PIDO_Z1"), g("PIDO_Z2"), g("PIDO_P")))
+
+
+@lru_cache(maxsize=16)
+def _linear_design(kind: str, spec: tuple, pole_mult: float, pid_opt: tuple, loop_hz: int):
+    """(design, None) or (None, why): seed 000 sec. 5.1 by pole placement, checked as the loop
+    samples it. Cached by value: the prearm check runs at every SYS_STATUS, and an eigenvalue
+    check costs milliseconds."""
+    from .control.design.seed000 import LABELS, LoopSpec, cascade_problem, design_cascade
+    try:
+        design = design_cascade(kind, LoopSpec(*spec), pid_pole_mult=pole_mult, pid_opt=pid_opt)
+    except ValueError as exc:
+        label, number = LABELS[kind]
+        return None, f"{label} (CTRL_TYPE {number}) cannot be designed from its parameters: {exc}"
+    why = cascade_problem(design, 1.0 / loop_hz)
+    return (None, why) if why else (design, None)
+
+
+def controller_problem(params: ParamStore, gains: GainTable, *, loop_hz: int = 400) -> str | None:
     """Why the controller CTRL_TYPE asks for cannot fly (a prearm check), or None."""
     from .control.gain_schedule import POSITION_MODELS
-    if params.get("CTRL_TYPE") != CTRL_ISMC and not any(e.model in POSITION_MODELS for e in gains.entries):
+    ctrl = params.get("CTRL_TYPE")
+    if params.get("CTRL_DOB") == 1 and ctrl not in LINEAR_KINDS:
+        # the state feedback has its LQI integral action and the ISMC its integral surface
+        return (f"Preflight Fail: the disturbance observer (CTRL_DOB 1) is for PD/lead/PID "
+                f"(CTRL_TYPE 3..6), not {controller_name(ctrl)} (CTRL_TYPE {ctrl})")
+    if ctrl in LINEAR_KINDS:
+        _, why = _linear_design(*_linear_inputs(params), int(loop_hz))
+        return f"Preflight Fail: {why}" if why else None
+    if ctrl == CTRL_LQR and not any(e.model in POSITION_MODELS for e in gains.entries):
         return "Preflight Fail: no gain table for the state-feedback controller (CTRL_TYPE 0)"
     return None
 
 
 def build_controller(params: ParamStore, model: VehicleModel, gains: GainTable, loop_hz: int = 400):
-    if params.get("CTRL_TYPE") == CTRL_ISMC:
+    """The law CTRL_TYPE selects, designed from the parameters now (at every arming);
+    ValueError naming why it cannot be built (the vehicle then keeps the law it has)."""
+    g = params.get
+    ctrl = g("CTRL_TYPE")
+    drag = g("VEH_DRAG")
+    if ctrl in (CTRL_ISMC, CTRL_SMC):
         from .control.ismc import Ismc
-        g = params.get
         return Ismc(model, lambda_pos=g("ISMC_LAM_POS"), lambda_alt=g("ISMC_LAM_ALT"),
                     lambda_att=g("ISMC_LAM_ATT"), lambda_yaw=g("ISMC_LAM_YAW"),
                     k_pos=g("ISMC_K_POS"), phi_pos=g("ISMC_PHI_POS"), k_alt=g("ISMC_K_ALT"),
                     phi_alt=g("ISMC_PHI_POS"), k_att=g("ISMC_K_ATT"), phi_att=g("ISMC_PHI"),
                     k_yaw=g("ISMC_K_YAW"), phi_yaw=g("ISMC_PHI"),
-                    switching=("sgn", "sat", "tanh")[g("ISMC_SWITCH")])
+                    switching=("sgn", "sat", "tanh")[g("ISMC_SWITCH")],
+                    integral=ctrl == CTRL_ISMC, drag_n_s_m=drag, dt_nominal_s=1.0 / loop_hz)
+    if ctrl in LINEAR_KINDS:
+        from .control.linear_cascade import LinearCascade
+        design, why = _linear_design(*_linear_inputs(params), int(loop_hz))
+        if design is None:
+            raise ValueError(why)
+        return LinearCascade(model, design, tracking=g("CTRL_TRACK") == 1,
+                             observer_rad_s=g("CTRL_DOB_W") if g("CTRL_DOB") == 1 else None,
+                             drag_n_s_m=drag, dt_nominal_s=1.0 / loop_hz)
     from .control.gain_schedule import POSITION_MODELS
     from .control.scheduled import ScheduledStateFeedback
     if not any(e.model in POSITION_MODELS for e in gains.entries):
@@ -196,7 +246,8 @@ def build_controller(params: ParamStore, model: VehicleModel, gains: GainTable, 
     return ScheduledStateFeedback(gains.entries, model, dt_s=1.0 / loop_hz,
                                   blend_s=params.get("GT_BLEND_T"),
                                   battery_weighting=params.get("GT_BS_PACKS") == 1,
-                                  gramian_s=params.get("GT_GRAM_T"))
+                                  gramian_s=params.get("GT_GRAM_T"), drag_n_s_m=drag)
+# --- end controller ---
 
 
 def build_estimator(params: ParamStore, model: VehicleModel, loop_hz: int):
