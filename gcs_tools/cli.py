@@ -8,6 +8,7 @@
     quadsitl gains design|show|write|upload|download|verify   gain tables (seed 001 ch. IV)
     quadsitl watch | record OUT.tlog | inspect TLOG
     quadsitl report TLOG                 plots, HTML page and the metrics of seed 000 Table 5.7
+    quadsitl compare                     controllers side by side over scenarios (seed 000 Table 5.7)
     quadsitl demo                        what `make demo` runs
 
 Connection options follow pymavlink/MAVProxy: ``--master udpin:0.0.0.0:14550`` (default),
@@ -20,7 +21,7 @@ import importlib
 import sys
 
 # subcommand modules, in the order `quadsitl --help` lists them; each has register(sub)
-MODULES = ("sitl_cli", "fly", "mission_cli", "planner_cli", "param_cli", "gains", "watch", "record", "inspect", "report", "campaign.cli", "demo")
+MODULES = ("sitl_cli", "fly", "mission_cli", "planner_cli", "param_cli", "gains", "watch", "record", "inspect", "report", "campaign.cli", "compare.cli", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -84,10 +84,10 @@ def _cpus() -> list[int]:
     return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [0]
 
 
-def fleet_options(spec: FlightSpec, workdir: Path) -> FleetOptions:
+def fleet_options(spec: FlightSpec, workdir: Path, instance: int = 0) -> FleetOptions:
     sc = spec.scenario
     seed = sc.seed if spec.seed is None else spec.seed
-    return FleetOptions(count=1, speed=spec.speed, airframe=spec.airframe, board=spec.board, seed=seed,
+    return FleetOptions(count=1, instance_base=instance, speed=spec.speed, airframe=spec.airframe, board=spec.board, seed=seed,
                         workdir=workdir, wipe=sc.kind != "mission", pin=not spec.in_process,
                         params=controller_settings(spec.controller), plant_args=sc.plant_args(),
                         firmware_args=[f"--commands={sc.commands()}"], sim_port_base=free_udp_port(),
@@ -106,13 +106,15 @@ def store_mission(spec: FlightSpec, eeprom: Path) -> None:
                     lambda text: None)
 
 
-def fly(spec: FlightSpec, cpu: int = 0, *, echo: bool = False) -> FlightOutcome:
-    """Fly ``spec`` to the end of its trajectory; never raises for a flight that goes wrong."""
+def fly(spec: FlightSpec, cpu: int = 0, instance: int = 0, *, echo: bool = False) -> FlightOutcome:
+    """Fly ``spec`` to the end of its trajectory as vehicle ``instance`` (the firmware's own UDP
+    ports are 18570 + i and 14580 + i: parallel flights need their own); never raises for a
+    flight that goes wrong."""
     wall0 = time.monotonic()
     workdir = spec.out_dir / "work" / f"{spec.scenario.name}-{spec.controller}"
     workdir.mkdir(parents=True, exist_ok=True)
     spec.out_dir.mkdir(parents=True, exist_ok=True)
-    opts = fleet_options(spec, workdir)
+    opts = fleet_options(spec, workdir, instance)
     if spec.in_process:
         from ..inprocess_fleet import InProcessFleet
         fleet: Fleet = InProcessFleet(opts, echo=echo)
@@ -135,7 +137,7 @@ def fly(spec: FlightSpec, cpu: int = 0, *, echo: bool = False) -> FlightOutcome:
         _watch(link, spec.scenario, fleet)
         out.tlog = spec.tlog
     except (FlightFailed, LinkError, SitlError, OSError, ValueError) as exc:
-        out.error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        out.error = _one_line(exc)
         out.tlog = spec.tlog if spec.tlog.exists() else None
     finally:
         if rec is not None:
@@ -145,6 +147,14 @@ def fly(spec: FlightSpec, cpu: int = 0, *, echo: bool = False) -> FlightOutcome:
         fleet.stop()
     out.wall_s = time.monotonic() - wall0
     return out
+
+
+def _one_line(exc: BaseException) -> str:
+    """The first line of a reason and, for a process that died, its last log line."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    if not lines:
+        return type(exc).__name__
+    return lines[0] if len(lines) == 1 else f"{lines[0].rstrip(':')}: {lines[-1]}"
 
 
 def _grow_buffer(link: Link) -> None:
@@ -175,7 +185,7 @@ def _watch(link: Link, sc: Scenario, fleet: Fleet) -> None:
         if msg is None:
             why = fleet.failure()
             if why:
-                raise FlightFailed(why.splitlines()[0])
+                raise FlightFailed(why)
             if time.monotonic() - last_wall > SILENCE_S:
                 raise FlightFailed(f"the vehicle went silent at t={t_s:.1f} s")
             continue
@@ -205,8 +215,10 @@ def _watch(link: Link, sc: Scenario, fleet: Fleet) -> None:
         raise FlightFailed(f"the vehicle was not armed at the end of the trajectory (t={t_s:.1f} s)")
 
 
-def fly_all(specs: list[FlightSpec], jobs: int = 1, *, progress=None, echo: bool = False) -> list[FlightOutcome]:
-    """Fly every spec, ``jobs`` at a time (slot j on CPU j of this process's CPUs); outcomes in the
+def fly_all(specs: list[FlightSpec], jobs: int = 1, *, instance: int = 0, progress=None,
+            echo: bool = False) -> list[FlightOutcome]:
+    """Fly every spec, ``jobs`` at a time (slot j on CPU j of this process's CPUs, as vehicle
+    ``instance + j``); outcomes in the
     order of ``specs``. ``progress(k, n, spec, outcome)`` is called before (outcome None) and after each."""
     n = len(specs)
     outcomes: list[FlightOutcome | None] = [None] * n
@@ -223,7 +235,7 @@ def fly_all(specs: list[FlightSpec], jobs: int = 1, *, progress=None, echo: bool
                 k, spec = queue.pop(0)
                 if progress:
                     progress(k, n, spec, None)
-            o = fly(spec, cpus[j % len(cpus)], echo=echo)
+            o = fly(spec, cpus[j % len(cpus)], instance + j, echo=echo)
             with lock:
                 outcomes[k] = o
                 if progress:
