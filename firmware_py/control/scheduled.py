@@ -126,7 +126,7 @@ class ScheduledStateFeedback:
         self.limits = ErrorLimits(float(max_pos_err_m), float(max_alt_err_m), float(max_yaw_err_rad))
         self.battery_weighting = battery_weighting
         self.gramian_s = float(gramian_s)
-        self._drag_per_kg = float(drag_n_s_m) / model.mass_kg     # [1/s]
+        self.drag_per_kg = float(drag_n_s_m) / model.mass_kg     # [1/s]
         self._ff_down = tuple(-model.mass_kg / (4.0 * model.g * c) for c in model.c_kgf_per_v)
         b = 4.0 * float(np.mean(model.c_kgf_per_v)) * model.g / model.mass_kg   # W' per common volt
         w = ALT_HOLD_OMEGA
@@ -291,7 +291,7 @@ class ScheduledStateFeedback:
         if not all_finite((pn, pe, pd, vn, ve, vd, phi, theta, psi, p, q, r, rn, re, rd,
                            vrn, vre, vrd, an, ae, ad, ref.yaw_rad, ref.yaw_rate_rad_s)):
             return None, None
-        kd = self._drag_per_kg        # the thrust must also cancel the drag at the reference velocity
+        kd = self.drag_per_kg        # the thrust must also cancel the drag at the reference velocity
         an, ae, ad = an + kd * vrn, ae + kd * vre, ad + kd * vrd
         c, s = math.cos(psi), math.sin(psi)
         en, ee, ed = pn - rn, pe - re, pd - rd
