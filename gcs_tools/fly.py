@@ -6,6 +6,7 @@ well, otherwise 1 with the reason (bad file, vehicle refused, failsafe, crash, t
     quadsitl fly path.geojson --alt 10            # a polyline flown at 10 m
     quadsitl fly mission.waypoints --fail link-loss@30   # prove the failsafe path fails the run
     quadsitl fly mission.plan --in-process        # plant and firmware in this process: faster
+    quadsitl fly --scenario circle-step --controller pd-track-dob   # a scenario (quadsitl compare's)
 
 A mission that does not end on the ground (no RTL/LAND item) is followed by RTL.
 """
@@ -212,8 +213,14 @@ def summary(r: FlightResult, mission) -> str:
 
 
 def run_fly(args) -> int:
+    if args.scenario:
+        from .compare.fly_scenario import run_fly_scenario
+        return run_fly_scenario(args)
     say = lambda text: print(f"quadsitl fly: {text}", flush=True)          # noqa: E731
     err = lambda text: print(f"quadsitl fly: error: {text}", file=sys.stderr, flush=True)   # noqa: E731
+    if not args.mission:
+        err("give a MISSION file or --scenario NAME|FILE")
+        return 2
     failure = args.fail
     try:
         mission = mission_files.read_mission(args.mission, alt_m=args.alt)
@@ -301,7 +308,11 @@ def write_report(tlog: Path, out_dir: Path, say, err) -> None:
 def register(sub) -> None:
     ap = sub.add_parser("fly", help="launch, upload, arm, fly a mission to completion, land, report",
                         description=__doc__.split("\n\n")[0])
-    ap.add_argument("mission", help="QGC WPL 110, QGroundControl .plan, GeoJSON or CSV polyline")
+    ap.add_argument("mission", nargs="?", help="QGC WPL 110, QGroundControl .plan, GeoJSON or CSV polyline")
+    ap.add_argument("--scenario", default=None, metavar="NAME|FILE",
+                    help="fly a scenario instead (circle, circle-step, wind, bike-path or a scenario .toml: "
+                         "gcs_tools/compare/scenario.py) to the end of its trajectory; the same report and "
+                         "its Table 5.7 over the scenario's windows; exit 1 if a limit is broken")
     ap.add_argument("--alt", type=float, default=None, help="flight height [m] for a polyline without altitudes")
     ap.add_argument("--timeout", type=float, default=900.0, help="vehicle seconds from start to landed (default 900)")
     ap.add_argument("--link-timeout", type=float, default=30.0, help="seconds to wait for a vehicle reply")

@@ -130,11 +130,11 @@ def fly(spec: FlightSpec, cpu: int = 0, instance: int = 0, *, echo: bool = False
         fleet.wait_ready(spec.ready_timeout_s)
         v = fleet.vehicles[0]
         link = Link.open(v.gcs_master, target_system=v.sysid, timeout_s=10.0)
-        _grow_buffer(link)
+        grow_buffer(link)
         link.wait_heartbeat()
         from ..record import Recorder
         rec = Recorder(link, spec.tlog, overwrite=True).start(truth=True)
-        _watch(link, spec.scenario, fleet)
+        watch(link, spec.scenario, fleet)
         out.tlog = spec.tlog
     except (FlightFailed, LinkError, SitlError, OSError, ValueError) as exc:
         out.error = _one_line(exc)
@@ -157,7 +157,7 @@ def _one_line(exc: BaseException) -> str:
     return lines[0] if len(lines) == 1 else f"{lines[0].rstrip(':')}: {lines[-1]}"
 
 
-def _grow_buffer(link: Link) -> None:
+def grow_buffer(link: Link) -> None:
     sock = getattr(link.conn, "port", None)
     if isinstance(sock, socket.socket):
         for opt in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
@@ -170,7 +170,7 @@ def _grow_buffer(link: Link) -> None:
                 continue
 
 
-def _watch(link: Link, sc: Scenario, fleet: Fleet) -> None:
+def watch(link: Link, sc: Scenario, fleet: Fleet) -> None:
     """Read the link until vehicle time passes the trajectory's end; FlightFailed on what ends it early."""
     t_s, armed, set_at = 0.0, False, None
     last_wall = time.monotonic()
