@@ -23,6 +23,9 @@ def run_fly_scenario(args) -> int:
     if args.mission:
         err("give a MISSION or --scenario, not both")
         return 2
+    if args.scenario not in scn.SHIPPED and not Path(args.scenario).is_file():
+        err(f"unknown scenario {args.scenario!r}: not a file, and the shipped ones are {', '.join(scn.SHIPPED)}")
+        return 2
     try:
         sc = scn.resolve(args.scenario)
     except scn.ScenarioError as exc:

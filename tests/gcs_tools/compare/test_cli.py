@@ -105,3 +105,12 @@ def test_one_tiny_in_process_flight_writes_the_table_and_the_page(tmp_path, caps
     assert row["metrics"]["max_linear_speed_m_s"] > 0.3               # it flew the circle
     assert (tmp_path / "out" / "compare.html").stat().st_size > 10_000
     assert (tmp_path / "out" / "tiny-ismc.tlog").exists()
+
+
+def test_fly_takes_a_mission_or_a_scenario_not_both_nor_neither(capsys, tmp_path):
+    assert cli.main(["fly", "--workdir", str(tmp_path)]) == 2
+    assert "give a MISSION file or --scenario" in capsys.readouterr().err
+    assert cli.main(["fly", "x.plan", "--scenario", "circle", "--workdir", str(tmp_path)]) == 2
+    assert "not both" in capsys.readouterr().err
+    assert cli.main(["fly", "--scenario", "spiral", "--workdir", str(tmp_path)]) == 2
+    assert "the shipped ones are circle, circle-step, wind, bike-path" in capsys.readouterr().err
