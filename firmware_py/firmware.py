@@ -139,7 +139,7 @@ class Firmware:
         notify = lambda sev, text: vehicle_ref[0].notify(sev, text)   # noqa: E731
         commander = Commander(params, notify,
                               attitude_capable=lambda: vehicle_ref[0].controller.holds_attitude,
-                              controller_problem=lambda: boot.controller_problem(params, gains))
+                              controller_problem=lambda: boot.controller_problem(params, gains, loop_hz=loop_hz))
         # the mission protocol (gcs/missions.py) hands the stored mission and every upload to the navigator
         missions = boot.build_missions(eeprom, dataman, navigator=commander, system_id=sysid, notify=notify, say=say)
         timer = MonotonicTimer()

@@ -120,7 +120,7 @@ class Vehicle:
                 try:
                     self.controller = self.controller_factory()
                 except ValueError as exc:      # keep the previous law rather than fly none
-                    self.notify("error", f"controller not rebuilt: {exc}"[:50])
+                    self.notify("error", f"controller not rebuilt: {exc}")   # long texts go out in chunks
             self.controller.reset()          # integrators start from zero at every arming
             self._was_armed = armed
         self.controller.armed = armed and self.reference is not None

@@ -22,7 +22,7 @@ __all__ = ["AIRFRAME_PARAMS", "VehicleChoiceError", "airframe_params", "vehicle_
 AIRFRAME_PARAMS: dict[str, tuple] = {
     "VEH_MASS": ("body", "mass_kg"), "VEH_IXX": ("body", "inertia_xx_kg_m2"),
     "VEH_IYY": ("body", "inertia_yy_kg_m2"), "VEH_IZZ": ("body", "inertia_zz_kg_m2"),
-    "VEH_ARM": ("body", "arm_m"), "VEH_KMF": ("body", "k_mf_m"),
+    "VEH_ARM": ("body", "arm_m"), "VEH_KMF": ("body", "k_mf_m"), "VEH_DRAG": ("body", "drag_n_s_m"),
     **{f"MOT_C{i + 1}": ("motors", "c_kgf_per_v", i) for i in range(4)},
     **{f"MOT_V0{i + 1}": ("motors", "v0_kgf", i) for i in range(4)},
 }

@@ -32,7 +32,7 @@ def test_a_burst_within_the_backlog_is_all_answered_a_few_ticks_later():
     names = [row.name for row in (b.params.by_index(i)[0] for i in range(b.params.count))]   # a `param load`
     flood(b, [b.client.param_request_read_encode(1, 1, name.encode(), -1) for name in names])
     values = []
-    for _ in range(10):
+    for _ in range(len(names) // ib.MESSAGES_PER_TICK + 2):     # 8 a tick
         values += of_type(b.tick(), "PARAM_VALUE")
     assert sorted(v.param_id for v in values) == sorted(names)
     assert b.gcs.links[0].input.dropped == 0
