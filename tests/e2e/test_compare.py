@@ -111,8 +111,8 @@ def test_the_exit_code_and_the_names_printed_match_the_table(full):
     broken = {k for k, row in rows.items() if row["breaches"] or row["failed"]}
     assert r.returncode == (1 if broken else 0), r.stderr[-2000:]
     last = r.stderr.strip().splitlines()[-1]
-    named = {(s, c) for s in ("circle", "circle-step") for c in COMPARE_ALL if f"; {c} on {s} " in f"; {last}"
-             or last.split("error: ", 1)[-1].startswith(f"{c} on {s} ")}
+    listed = "; " + last.split("error: ", 1)[-1]          # "A on S breaks ...; B on S failed (...)"
+    named = {(s, c) for s in ("circle", "circle-step") for c in COMPARE_ALL if f"; {c} on {s} " in listed}
     assert named == broken, last
     for (s, c) in broken:
         for b in rows[(s, c)]["breaches"]:
