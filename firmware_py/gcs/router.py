@@ -65,8 +65,13 @@ class LinkState:
         self.next_stream_us = 0
 
     def send(self, msg) -> None:
-        """Pack `msg` with this link's sequence numbers and send it."""
-        self.link.send(msg.pack(self.mav))
+        """Pack `msg` with this link's sequence number and send it. ``pack`` alone does not
+        advance the number (pymavlink's ``send`` does): every frame went out as seq 0, so a ground
+        station could not count losses (MAVProxy's link stats, QGroundControl's loss rate)."""
+        mav = self.mav
+        buf = msg.pack(mav)
+        mav.seq = (mav.seq + 1) % 256
+        self.link.send(buf)
 
 
 class Router:

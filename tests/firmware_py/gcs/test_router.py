@@ -63,3 +63,15 @@ def test_a_handler_that_raises_is_counted_and_the_loop_goes_on(b):
 def test_a_message_without_a_handler_is_ignored(b):
     b.send(b.client.vibration_encode(0, 0.1, 0.1, 0.1, 0, 0, 0))
     assert b.tick() == [] and b.gcs.bad == {}
+
+
+def test_every_frame_on_a_link_has_the_next_sequence_number_so_losses_can_be_counted(b):
+    # pymavlink's pack() does not advance the sequence: the vehicle once sent every frame as seq 0,
+    # and MAVProxy counted millions of lost packets
+    seqs = []
+    for _ in range(3):                     # three parameter lists: more than 256 frames, seq wraps
+        b.send(b.client.param_request_list_encode(1, 1))
+        for _ in range(400):
+            seqs += [m.get_seq() for m in b.tick()]
+    assert len(seqs) > 256
+    assert all((b_ - a) % 256 == 1 for a, b_ in zip(seqs, seqs[1:]))
