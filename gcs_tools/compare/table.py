@@ -11,6 +11,8 @@ Windows (vehicle time; T0 is the scenario's trajectory start, the same for every
 
 Outputs are the plant's truth (HIL_STATE_QUATERNION), the reference POSITION_TARGET_LOCAL_NED,
 phi_r / theta_r ATTITUDE_TARGET, u_i the four motor voltages of SERVO_OUTPUT_RAW, all at 50 Hz.
+ISu is of u_i minus its mean over the last 2 s of hover before T0 (the seed's laws are designed on
+the deviations from hover, eq. 5.3); IADu is unchanged by the offset.
 The formulas are gcs_tools.metrics' (its doc says where the seed's printed definitions are
 read one way rather than another).
 """
@@ -35,6 +37,7 @@ MAX_OVERSHOOT_Z = 0.10                          # UP <= 10 %, eq. 5.16
 STREAM_PERIOD_S = 0.02                          # the 50 Hz streams the Recorder asks for
 STREAMS = ("HIL_STATE_QUATERNION", "SERVO_OUTPUT_RAW", "POSITION_TARGET_LOCAL_NED", "ATTITUDE_TARGET")
 PLATEAU_S = 1.0
+HOVER_WINDOW_S = 2.0                            # the hover before T0 that ISu is measured from
 MOVE_M = 0.02                                   # the height reference "moved"
 
 LIMITS = (("max_linear_speed_m_s", MAX_LINEAR_SPEED_M_S, "max linear speed", "m/s", 1.0),
@@ -113,9 +116,13 @@ def flight_metrics(log: FlightLog, sc: Scenario) -> tuple[dict[str, float], list
     motors = log.motors()
     if motors is not None:
         m = motors.between(t0, t_end)
-        if len(m) >= 2:
+        hover = motors.between(t0 - HOVER_WINDOW_S, t0)
+        if len(m) >= 2 and len(hover):
             u = np.column_stack([m[f"voltage{i}_v"] for i in range(1, 5)])
-            values["iadu"], values["isu"] = mt.iadu(m.time_s, u), mt.isu(m.time_s, u)
+            # ISu of the deviation from the hover volts (each motor's mean over the hover before
+            # T0): of the volts themselves it is the hover's 4 x 2.85^2 V^2 a second for every law
+            u_hover = np.array([np.mean(hover[f"voltage{i}_v"]) for i in range(1, 5)])
+            values["iadu"], values["isu"] = mt.iadu(m.time_s, u), mt.isu(m.time_s, u - u_hover)
     truth, ref = log.truth(), log.reference()
     if truth is None or ref is None:
         notes.append("no truth or no reference in the log: the tracking rows are missing")

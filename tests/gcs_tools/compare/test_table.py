@@ -30,6 +30,8 @@ def test_the_rows_are_taken_over_the_trajectory_and_steady_windows(flown):
     assert v["ise_x"] == pytest.approx(ise_x, rel=0.02)
     assert v["ise_z"] == pytest.approx(0.5, rel=0.02)          # int exp(-2t) dt of the 1 m first-order climb
     assert v["iadu"] == pytest.approx(0.2, abs=1e-9)           # motor 1: +50 us = +0.2 V once, inside the window
+    # ISu is of the deviation from the hover before T0: (0.2 V)^2 from T0 + 1 s on, not 4 x hover^2
+    assert v["isu"] == pytest.approx(0.04 * (t1 - t0 - 1.0), rel=0.02)
     assert v["max_linear_speed_m_s"] == pytest.approx(1.0)
     assert v["max_angular_speed_rad_s"] == pytest.approx(0.5)
 
