@@ -122,6 +122,7 @@ class FleetOptions:
     controller: str | None = None     # a quadsitl_common.controllers name | None: what the EEPROM says
     seed: int = 0                     # vehicle i uses seed + i
     wind: str | None = None           # "N,E,D" m/s
+    home: str | None = None           # "LAT,LON,ALT" (deg, deg, m AMSL): the plant's --home; None: its default
     workdir: Path = Path("sitl-run")  # EEPROM images and logs
     wipe: bool = False
     pin: bool = True
@@ -224,6 +225,8 @@ class Fleet:
             speed = "1"
         if o.wind:
             plant += ["--wind", o.wind]
+        if o.home:                      # before --plant-arg, so an explicit --plant-arg --home=... still wins
+            plant.append("--home=" + o.home)
         if v.truth is not None:
             plant += ["--truth-log", str(v.truth)]
         if o.wipe:

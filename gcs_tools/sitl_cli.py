@@ -5,10 +5,17 @@
 
 The vehicle options are checked here with the plant's and firmware's own parsers, so a typo is
 a usage error (exit 2) before anything starts. `quadsitl fly` takes the same options.
+
+Home, as PX4 SITL: ``--home LAT,LON,ALT`` (degrees, metres AMSL), else the environment's
+PX4_HOME_LAT / PX4_HOME_LON / PX4_HOME_ALT, each on its own (one not set keeps the plant's
+default for that coordinate), else the plant's default (Brasilia, DESIGN.md). The option wins
+over the environment; a bad value is a usage error naming the option or the variable.
 """
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import signal
 import sys
 import threading
@@ -19,6 +26,7 @@ from firmware_py.storage.params import parse_setting
 from quadsitl_common.controllers import controller_params
 from sitl_plant import airframes
 from sitl_plant import options as plant_options
+from sitl_plant.plant import DEFAULT_HOME
 
 from .sitl import Fleet, FleetOptions, SitlError
 
@@ -39,6 +47,9 @@ def add_fleet_args(ap, *, count: bool = True) -> None:
                          "(-sat, -track, -dob, ...: quadsitl_common/controllers.py); default: what "
                          "the EEPROM holds (lqr when blank); a --param overrides its settings")
     ap.add_argument("--seed", type=int, default=0, help="noise seed; vehicle i uses seed + i")
+    ap.add_argument("--home", type=_home, default=_HOME_FROM_ENV, metavar="LAT,LON,ALT",
+                    help="home [deg, deg, m AMSL] (default: PX4_HOME_LAT/LON/ALT from the "
+                         "environment, each one not set the plant's default %s)" % ",".join(map(str, DEFAULT_HOME)))
     ap.add_argument("--wind", type=_wind, default=None, metavar="N,E,D", help="constant wind [m/s NED]")
     ap.add_argument("--workdir", default=None, help="EEPROM images and logs (default ./sitl-run)")
     ap.add_argument("--wipe", action="store_true", help="start from erased EEPROMs")
@@ -64,6 +75,47 @@ def _controller(text: str) -> str:
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
     return text
+
+
+HOME_ENV = ("PX4_HOME_LAT", "PX4_HOME_LON", "PX4_HOME_ALT")
+_HOME_FROM_ENV = "\0environment"       # argparse converts a string default: the environment is read then
+_HOME_LIMITS = ((-90.0, 90.0, "latitude", "deg"), (-180.0, 180.0, "longitude", "deg"),
+                (-1000.0, 10000.0, "altitude", "m AMSL"))
+
+
+def home_from_environment(environ=os.environ) -> str | None:
+    """The home PX4_HOME_* give ("LAT,LON,ALT", a coordinate not set taken from the plant's
+    default), or None when none is set. ValueError naming the variable when one is bad."""
+    if not any(environ.get(name, "").strip() for name in HOME_ENV):
+        return None
+    vals = []
+    for name, default, (lo, hi, what, unit) in zip(HOME_ENV, DEFAULT_HOME, _HOME_LIMITS):
+        text = environ.get(name, "").strip()
+        try:
+            v = float(text) if text else default
+        except ValueError:
+            raise ValueError(f"{name}={text!r} is not a number ({what} in {unit})") from None
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise ValueError(f"{name}={text!r}: {what} must be in {lo:g}..{hi:g} {unit}")
+        vals.append(v)
+    return ",".join(repr(v) for v in vals)
+
+
+def _home(text: str) -> str | None:
+    if text == _HOME_FROM_ENV:
+        try:
+            return home_from_environment()
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"not given, and {exc}") from None
+    try:
+        vals = plant_options.floats(3)(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give LAT,LON,ALT (deg, deg, m AMSL); "
+                                         f"write --home=-15.79,-47.88,1172 when LAT is negative") from None
+    for v, (lo, hi, what, unit) in zip(vals, _HOME_LIMITS):
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{text!r}: {what} {v:g} outside {lo:g}..{hi:g} {unit}")
+    return ",".join(repr(v) for v in vals)
 
 
 def _wind(text: str) -> str:
@@ -106,7 +158,7 @@ def _speed(text: str) -> str:
 
 def fleet_options(args, *, default_speed: str, workdir: str = "sitl-run") -> FleetOptions:
     return FleetOptions(count=getattr(args, "count", 1), instance_base=args.instance_base,
-                        speed=args.speed or default_speed, realtime=args.realtime, airframe=args.airframe,
+                        speed=args.speed or default_speed, realtime=args.realtime, airframe=args.airframe, home=args.home,
                         board=args.board, controller=args.controller, seed=args.seed, wind=args.wind,
                         workdir=Path(args.workdir or workdir), wipe=args.wipe, pin=not args.no_pin,
                         params=list(args.param), plant_args=list(args.plant_arg),
