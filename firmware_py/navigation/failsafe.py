@@ -6,8 +6,9 @@ commander acts.
                     link) -> NAV_DLL_ACT (0 off, 1 hold, 2 return, 3 land)
     battery         below BAT_LOW_THR -> return, below BAT_CRIT_THR -> land (each debounced
                     BATTERY_DEBOUNCE_S, each acted on once per flight)
-    geofence        GF_MAX_HOR_DIST, GF_MAX_VER_DIST from home (0 = off) -> GF_ACTION
-                    (0 none, 1 warning, 2 hold, 3 return)
+    geofence        GF_MAX_HOR_DIST, GF_MAX_VER_DIST from home (0 = off), and the uploaded fence
+                    (``fence``, geofence.py: inside an exclusion zone, or outside every inclusion
+                    zone) -> GF_ACTION (0 none, 1 warning, 2 hold, 3 return)
 
 Owns the inputs it watches (heartbeat times, the battery fraction), what it has already acted
 on, and ``reason``, the failsafe in force (shown by the commander's ``failsafe``). ``check``
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from ..messages import StateEstimate
+from .geofence import Geofence
 
 BATTERY_DEBOUNCE_S = 2.0    # a battery level must stay below a threshold this long
 LINK_LOST = "GCS link lost"
@@ -67,6 +69,8 @@ class FailsafeMonitor:
         self._battery_crit_since: int | None = None
         self._battery_level = 0           # 0 ok, 1 low acted on, 2 critical acted on
         self._fence_breached = False
+        self.fence = Geofence()           # the uploaded fence (the GCS mission service sets it)
+        self.fence_breach: str | None = None    # why the vehicle is outside it now (None: inside)
 
     def rearm(self) -> None:
         """A new flight: nothing in force, the battery and fence failsafes may act again."""
@@ -121,10 +125,13 @@ class FailsafeMonitor:
         gh, gv = p("GF_MAX_HOR_DIST"), p("GF_MAX_VER_DIST")
         hn, he, hd = home_ned
         n, e, d = est.pos_ned_m
-        breached = (gh > 0.0 and math.hypot(n - hn, e - he) > gh) or (gv > 0.0 and hd - d > gv)
+        self.fence_breach = self.fence.breach(n, e, est.origin)
+        breached = (gh > 0.0 and math.hypot(n - hn, e - he) > gh) or (gv > 0.0 and hd - d > gv) \
+            or self.fence_breach is not None
         if breached and not self._fence_breached:
             self._fence_breached = True
-            self._decide(out, "geofence breached", GF_ACTIONS.get(int(p("GF_ACTION"))))
+            why = f"geofence breached ({self.fence_breach})" if self.fence_breach else "geofence breached"
+            self._decide(out, why, GF_ACTIONS.get(int(p("GF_ACTION"))))
         elif not breached:
             self._fence_breached = False
         return out

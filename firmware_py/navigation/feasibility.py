@@ -5,6 +5,9 @@
     below home     no position item but a landing below home (the ground is there)
     geofence       none outside GF_MAX_HOR_DIST / GF_MAX_VER_DIST when GF_ACTION would break the
                    mission off (hold or return)
+    uploaded fence no item inside an exclusion zone or outside the inclusion zones, and (beyond
+                   PX4, which checks the items only) no straight leg between two position items
+                   through one (geofence.py), whatever GF_ACTION (PX4 checkGeofence)
 
 A pure function of the mission, the estimate, home and the parameters: it returns the reason
 to refuse, or None, and changes nothing. The commander asks it at upload, at mode change and
@@ -25,9 +28,10 @@ from .trajectory import finite
 
 
 def mission_infeasible(items, est: StateEstimate | None, home_ned, pre_pos, params,
-                       flying: bool) -> str | None:
+                       flying: bool, fence=None) -> str | None:
     """Why ``items`` must not be flown, or None. ``home_ned`` None: home is where the vehicle
-    stands; ``pre_pos`` fills the missing coordinates of a LOCAL_NED item."""
+    stands; ``pre_pos`` fills the missing coordinates of a LOCAL_NED item; ``fence`` the
+    uploaded geofence.Geofence (None or empty: none)."""
     if not items or est is None or est.origin is None:
         return None               # no position yet: checked again at the start
     p = params.get
@@ -41,6 +45,8 @@ def mission_infeasible(items, est: StateEstimate | None, home_ned, pre_pos, para
     fence_ver = p("GF_MAX_VER_DIST") if acting else 0.0
     home_ne = home_ned[:2] if home_ned is not None else here[:2]
     first = True
+    fenced = fence is not None and fence.loaded
+    prev_ne = None
     for it in items:
         if it.command not in POSITION_COMMANDS:
             continue
@@ -52,6 +58,13 @@ def mission_infeasible(items, est: StateEstimate | None, home_ned, pre_pos, para
             n, e = home_ne
             if finite(it.x) and finite(it.y) and (it.x, it.y) != (0.0, 0.0):
                 n, e, _ = geodetic_to_ned(it.x, it.y, 0.0, est.origin)
+        if fenced:
+            why = fence.breach(n, e, est.origin) if prev_ne is None else \
+                fence.leg_breach(prev_ne, (n, e), est.origin)
+            if why:
+                what = f"item {it.seq}" if prev_ne is None else f"the leg to item {it.seq}"
+                return f"Mission rejected: geofence violation, {what} {why}"
+            prev_ne = (n, e)
         if it.command != mi.CMD_NAV_LAND and height < 0.0:
             return f"Mission rejected: item {it.seq} is {-height:.1f} m below home"
         if fence_hor > 0 and math.hypot(n - home_ne[0], e - home_ne[1]) > fence_hor:
