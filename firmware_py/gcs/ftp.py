@@ -37,9 +37,9 @@ Where this deliberately differs from PX4:
 * A burst is at most ``burst_chunks`` replies (the services send them in one tick), the last
   with ``burst_complete`` set; the client asks for the next burst from there.
 
-Paths (``ftp_files.canonical_path``) end at the first NUL of the request data. Anything not
-served, MAVProxy's ``@PARAM/param.pck`` included, is FileNotFound, so MAVProxy falls back to
-the parameter protocol at once.
+Paths (``ftp_files.canonical_path``) end at the first NUL of the request data; a ``?query``
+after a path goes to the file (``@PARAM/param.pck?withdefaults=1``, ``ftp_vehicle_files.py``).
+Anything not served is FileNotFound.
 """
 from __future__ import annotations
 
@@ -191,8 +191,8 @@ class FtpServer:
         return [_pack(req, Op.ACK)]
 
     def _crc32(self, req: _Request) -> list[bytes]:
-        f = self.tree.file(_c_string(req.data))
-        return [_pack(req, Op.ACK, struct.pack("<I", crc32(bytes(f.read()))))]
+        _, data = self.tree.open_read(_c_string(req.data))
+        return [_pack(req, Op.ACK, struct.pack("<I", crc32(data)))]
 
     def _rename(self, req: _Request) -> list[bytes]:
         """Rename: "old\0new" (refused: the tree is read-only)."""
@@ -212,9 +212,9 @@ class FtpServer:
             self._drop_session(f"no request for {self.session_idle_us / 1e6:g} s")
         name = _c_string(req.data)
         path = canonical_path(name)
+        data: bytes | bytearray
         if req.opcode == Op.OPEN_FILE_RO:
-            f = self.tree.file(name)
-            data: bytes | bytearray = bytes(f.read())
+            f, data = self.tree.open_read(name)      # a snapshot: reads never mix two contents
             writing, dirty = False, False
         else:
             f = self.tree.writable_file(name)

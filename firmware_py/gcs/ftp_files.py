@@ -25,7 +25,9 @@ ROOT_ALIASES = ("/fs/microsd",)         # PX4 (NuttX) keeps files on the SD card
 class VirtualFile(Protocol):
     """A file the server serves. ``read()`` is the whole current content; when ``writable``,
     ``commit(data)`` replaces it whole and returns None, or the reason it refused (and then
-    leaves the content as it was)."""
+    leaves the content as it was). Optional: ``size()`` (a listing then need not read a big
+    file) and ``read_query(query)``, the content for ``path?query`` (PX4's
+    ``@PARAM/param.pck?withdefaults=1``); without it a path with a query is not found."""
     path: str
     writable: bool
 
@@ -90,6 +92,17 @@ class FileTree:
             return f
         raise FsError(errno.EISDIR if path in self.dirs else errno.ENOENT)
 
+    def open_read(self, name: str) -> tuple[VirtualFile, bytes]:
+        """The file at `name` and its content, a ``?query`` after the path given to the file."""
+        base, q, query = name.partition("?")
+        f = self.file(base)
+        if not q:
+            return f, bytes(f.read())
+        read_query = getattr(f, "read_query", None)
+        if read_query is None:
+            raise FsError(errno.ENOENT)         # a name with a '?' that no file takes
+        return f, bytes(read_query(query))
+
     def writable_file(self, name: str) -> VirtualFile:
         """The file at `name` to replace (open for writing, truncate)."""
         path = canonical_path(name)
@@ -113,7 +126,11 @@ class FileTree:
     def entry(self, path: str) -> str:
         """A listing line of `path`: ``D<name>`` or ``F<name>\\t<size>``."""
         name = posixpath.basename(path)
-        return f"D{name}" if path in self.dirs else f"F{name}\t{len(self.files[path].read())}"
+        if path in self.dirs:
+            return f"D{name}"
+        f = self.files[path]
+        size = getattr(f, "size", None)
+        return f"F{name}\t{size() if size is not None else len(f.read())}"
 
     # ------------------------------------------------------------------ refused changes
     def _exists(self, path: str) -> bool:
