@@ -67,9 +67,9 @@ class Circle:
         ref.face(yaw)
         return cls(ref.tracker.pos, radius_m, period_s, rise_m, yaw)
 
-    def step(self, ref: ReferenceGenerator, now_us: int) -> Reference:
+    def step(self, ref: ReferenceGenerator, est, dt_s: float) -> Reference:
         """This tick's reference; the straight-line reference is kept on it for any exit."""
-        out = self.reference(now_us)
+        out = self.reference(est.time_us)
         hand_over(ref.tracker, out)
         ref.fly_to(out.pos_ned_m)
         return out
@@ -79,13 +79,21 @@ class Circle:
         if self.start_us is None:
             self.start_us = now_us
         t = (now_us - self.start_us) * 1e-6
-        w, r = self.w_rad_s, self.radius_m
-        c, s = math.cos(w * t), math.sin(w * t)
         cn, ce, cd = self.centre_ned
-        return Reference((cn + r * c, ce + r * s, cd - self.rise_m),
-                         (-r * w * s, r * w * c, 0.0),
-                         (-r * w * w * c, -r * w * w * s, 0.0),
+        return on_circle(cn, ce, cd - self.rise_m, self.radius_m, self.w_rad_s * t, self.w_rad_s, 0.0,
                          self.yaw_rad, 0.0)
+
+
+def on_circle(cn: float, ce: float, down: float, r: float, theta: float, w: float, alpha: float,
+              yaw: float, yaw_rate: float) -> Reference:
+    """The reference at angle ``theta`` [rad from north, toward east] on the horizontal circle of
+    radius ``r`` about (cn, ce) at ``down``, turning at ``w`` [rad/s] with angular acceleration
+    ``alpha``: p = C + r (cos, sin), v = r w (-sin, cos), a = r alpha (-sin, cos) - r w^2 (cos, sin).
+    Shared by the seed's circle (alpha 0) and DO_ORBIT (orbit.py); plain floats, every tick."""
+    c, s = math.cos(theta), math.sin(theta)
+    rw, rw2, ra = r * w, r * w * w, r * alpha
+    return Reference((cn + r * c, ce + r * s, down), (-rw * s, rw * c, 0.0),
+                     (-ra * s - rw2 * c, ra * c - rw2 * s, 0.0), yaw, yaw_rate)
 
 
 def hand_over(tracker: PathTracker, ref: Reference) -> None:

@@ -5,12 +5,15 @@ outcome and a reason, and says where the reference flies: ``update(est)`` every 
 reference toward the target (a command sets it at once, flown from the next tick); ``navigate(est)``
 at the navigator rate (50 Hz) decides: take-off done, mission items, RTL phases, touchdown, failsafes.
 
-    IDLE --arm/takeoff--> TAKEOFF --> LOITER <--> MISSION / POSCTL / ORBIT (the circle, circle.py)
+    IDLE --arm/takeoff--> TAKEOFF --> LOITER <--> MISSION / POSCTL / ORBIT (the seed's circle, circle.py,
+                                                                          or DO_ORBIT, orbit.py)
                  any flying state --> RTL (climb, return, land) --> IDLE (disarmed)
                  any flying state --> LAND --> IDLE (disarmed)
 
-The rooms (reference, mission, feasibility, preflight, failsafe, rtl, land, camera, circle) return
-decisions and the commander acts on them; it touches no link (a GCS service hands it the mission).
+The rooms (reference, mission, feasibility, preflight, failsafe, rtl, land, camera, circle, orbit)
+return decisions and the commander acts on them; it touches no link (a GCS service hands it the
+mission). The GCS-facing flight commands (take-off, land, hold, orbit, go-to, altitude, yaw, home)
+are carried out in flight_commands.py; the commander keeps their entry points and the state.
 """
 from __future__ import annotations
 
@@ -18,20 +21,21 @@ from typing import Callable
 
 from quadsitl_common.geodesy import ned_to_geodetic
 from quadsitl_common.px4_sitl import READY_TEXT
-from quadsitl_common.rotations import wrap_pi
 
 from ..messages import Reference, StateEstimate
 from .camera import Camera
-from .circle import DEFAULT_PERIOD_S, DEFAULT_RADIUS_M, DEFAULT_RISE_M, Circle, circle_refusal
+from . import flight_commands as fc
+from .circle import DEFAULT_PERIOD_S, DEFAULT_RADIUS_M, DEFAULT_RISE_M, Circle
 from .failsafe import Action, Failsafe, FailsafeMonitor
 from .feasibility import mission_infeasible
 from .land import Landing, landed_state
 from .mission import MS_NOT_STARTED, Mission
 from .modes import CommandResult, NavState, Outcome
 from .preflight import prearm_failure
-from .reference import ReferenceGenerator, attitude_refusal
+from .orbit import Orbit
+from .reference import ReferenceGenerator
 from .rtl import ReturnToLaunch
-from .trajectory import clamped_dt_s, finite
+from .trajectory import clamped_dt_s
 
 class Commander:
     """Arming, modes and the flight state. ``params``: read by ``navigate`` and the commands, never
@@ -61,7 +65,8 @@ class Commander:
         self.camera = Camera()
         self.failsafes = FailsafeMonitor()
         self._rtl, self._land = ReturnToLaunch(), Landing()
-        self._circle: Circle | None = None        # ORBIT's circle
+        self._circle: Circle | Orbit | None = None     # ORBIT's circle: the seed's or DO_ORBIT's
+        self.home_set = False                     # DO_SET_HOME gave home: arming keeps it (PX4 manual_home)
         self.mission.set_state(MS_NOT_STARTED, in_mission=False)
 
     # ------------------------------------------------------------------ views
@@ -115,7 +120,9 @@ class Commander:
                 return CommandResult(Outcome.DENIED, why)
         est = self.est
         self.armed, self.nav, self.landed = True, NavState.IDLE, True
-        self.home_ned = pos = est.pos_ned_m if est is not None else (0.0, 0.0, 0.0)
+        pos = est.pos_ned_m if est is not None else (0.0, 0.0, 0.0)
+        if not self.home_set or self.home_ned is None:
+            self.home_ned = pos
         self.ref.reset(pos, est.euler_rad[2] if est is not None else 0.0)
         self._land.stop()
         self.failsafes.rearm()
@@ -144,62 +151,32 @@ class Commander:
         return CommandResult(Outcome.ACCEPTED)
 
     def takeoff(self, altitude_m: float | None = None) -> CommandResult:
-        """Climb to ``altitude_m`` above home (None/NaN: MIS_TAKEOFF_ALT) and loiter there."""
-        if not self.armed:
-            return CommandResult(Outcome.DENIED, "Takeoff denied: disarmed")
-        alt = self.params.get("MIS_TAKEOFF_ALT") if not finite(altitude_m) else altitude_m
-        if not 0.5 <= alt <= 1000.0:
-            return CommandResult(Outcome.DENIED, f"Takeoff denied: altitude {alt:g} m outside 0.5..1000 m")
-        start = self._lift_off()
-        self._switch(NavState.TAKEOFF, (start[0], start[1], self.home_ned[2] - alt))
-        self.notify(6, f"Takeoff to {alt:.1f} m")
-        return CommandResult(Outcome.ACCEPTED)
+        """Climb to ``altitude_m`` above home (None/NaN or below it: MIS_TAKEOFF_ALT, as PX4) and loiter."""
+        return fc.takeoff(self, altitude_m)
 
     def land(self) -> CommandResult:
-        if not self.armed:
-            return CommandResult(Outcome.DENIED, "Land denied: disarmed")
-        if self.nav is NavState.IDLE:
-            return CommandResult(Outcome.ACCEPTED, "already landed")
-        self._enter_land()
-        self.notify(6, "Landing")
-        return CommandResult(Outcome.ACCEPTED)
+        return fc.land(self)
 
     def hold(self, nav: NavState = NavState.LOITER) -> CommandResult:
         """AUTO.LOITER (or POSCTL) at the point where the reference can stop."""
-        if not self.armed or self.nav is NavState.IDLE:
-            self.ground_mode = nav                  # PX4 takes the mode on the ground and keeps it
-            return CommandResult(Outcome.ACCEPTED, "on ground")
-        self._switch(nav, self.ref.stop_point())
-        return CommandResult(Outcome.ACCEPTED)
+        return fc.hold(self, nav)
 
     def attitude_hold(self, roll_rad: float, pitch_rad: float, yaw_rad: float) -> CommandResult:
-        """Hold a programmed attitude at the present altitude (seed 001 sec. 6.2, "referencias
-        programaveis" of the attitude): the horizontal position is not held, as in PX4's ALTCTL."""
-        why = "not flying" if not self.flying else attitude_refusal(roll_rad, pitch_rad, yaw_rad) or \
-            (None if self.attitude_capable() else "no attitude6 gain entries")
-        if why:
-            return CommandResult(Outcome.DENIED, f"attitude hold denied: {why}")
-        if self.nav is not NavState.ALTCTL:
-            self._switch(NavState.ALTCTL, self.ref.stop_point())
-        self.ref.attitude_sp = (float(roll_rad), float(pitch_rad), wrap_pi(float(yaw_rad)))
-        return CommandResult(Outcome.ACCEPTED)
+        """Hold a programmed attitude at the present altitude (seed 001 sec. 6.2), as PX4's ALTCTL."""
+        return fc.attitude_hold(self, roll_rad, pitch_rad, yaw_rad)
 
     def circle(self, radius_m: float = DEFAULT_RADIUS_M, period_s: float = DEFAULT_PERIOD_S,
                rise_m: float = DEFAULT_RISE_M) -> CommandResult:
         """ORBIT: seed 000's test circle around where the reference holds, until another command (circle.py)."""
-        why = circle_refusal(self.flying, self.nav, radius_m, period_s, rise_m)
-        if not why:
-            self._circle = Circle.around(self.ref, radius_m, period_s, rise_m)
-            self._switch(NavState.ORBIT, self.ref.tracker.pos)
-        return CommandResult(Outcome.DENIED, f"circle: {why}") if why else CommandResult(Outcome.ACCEPTED)
+        return fc.circle(self, radius_m, period_s, rise_m)
+
+    def orbit(self, radius_m: float, velocity_m_s: float, yaw_behaviour: float,
+              lat_deg: float, lon_deg: float, alt_amsl_m: float) -> CommandResult:
+        """DO_ORBIT as PX4 (orbit.py): NaN keeps the running orbit's value or takes PX4's default."""
+        return fc.orbit(self, radius_m, velocity_m_s, yaw_behaviour, lat_deg, lon_deg, alt_amsl_m)
 
     def rtl(self) -> CommandResult:
-        if not self.flying:
-            return CommandResult(Outcome.DENIED, "RTL denied: not flying")
-        self._leave_mission()
-        self._start_rtl()
-        self.notify(6, "Returning to launch")
-        return CommandResult(Outcome.ACCEPTED)
+        return fc.rtl(self)
 
     def mission_infeasible(self) -> str | None:
         """Why the stored mission must not be flown, or None (feasibility.py)."""
@@ -246,19 +223,23 @@ class Commander:
 
     def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, yaw_rad: float) -> CommandResult:
         """Fly to a point (NaN fields keep the current target's) and loiter there."""
-        est = self.est
-        why = "not flying" if not self.flying else "no global position" if est is None or est.origin is None else ""
-        if why:
-            return CommandResult(Outcome.DENIED, f"Reposition denied: {why}")
-        target = self.ref.point_at(lat_deg, lon_deg, alt_amsl_m, est.origin)
-        self._switch(NavState.LOITER, target, wrap_pi(yaw_rad) if finite(yaw_rad) else None)
-        return CommandResult(Outcome.ACCEPTED)
+        return fc.reposition(self, lat_deg, lon_deg, alt_amsl_m, yaw_rad)
+
+    def change_altitude(self, alt_amsl_m: float) -> CommandResult:
+        """DO_CHANGE_ALTITUDE: the same horizontal target at ``alt_amsl_m``, held in LOITER."""
+        return fc.change_altitude(self, alt_amsl_m)
+
+    def condition_yaw(self, angle_deg: float, rate_deg_s: float, direction: float, relative: float) -> CommandResult:
+        """CONDITION_YAW (yaw.py): an absolute heading or a relative turn, the position kept."""
+        return fc.condition_yaw(self, angle_deg, rate_deg_s, direction, relative)
+
+    def set_home(self, use_current: bool, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> CommandResult:
+        """DO_SET_HOME: here (``use_current``) or the point; kept at arming, as PX4's manual home."""
+        return fc.set_home(self, use_current, lat_deg, lon_deg, alt_amsl_m)
 
     def land_start(self) -> CommandResult:
         """DO_LAND_START: fly the mission from its DO_LAND_START marker (PX4); denied without one."""
-        seq = self.mission.land_start_seq()
-        why = "no DO_LAND_START in the mission" if seq is None else None if self.flying else "not flying"
-        return CommandResult(Outcome.DENIED, f"Land start denied: {why}") if why else self.mission_start(seq)
+        return fc.land_start(self)
 
     # ------------------------------------------------------------------ camera (camera.py)
     def start_capture(self, interval_s: float, count: float) -> CommandResult:
@@ -291,7 +272,7 @@ class Commander:
             return None
         self.camera.step(est)
         if self.nav is NavState.ORBIT:
-            return self._circle.step(self.ref, est.time_us)
+            return self._circle.step(self.ref, est, dt)
         return self.ref.step(est, dt, hold_attitude=self.nav is NavState.ALTCTL)
 
     def navigate(self, est: StateEstimate) -> None:
