@@ -1,16 +1,24 @@
 """Where an accepted mission lives across reboots: the EEPROM (mega2560) or a dataman store (pixhawk).
 
-Both stores keep the same payload and answer the same two calls, `load()` and `save(items)`::
+Both stores keep the same payload and answer the same calls, `load()`, `save(items,
+mission_type)` and `free(mission_type)`. The payload is the vehicle's whole plan: the mission,
+the geofence (MAV_MISSION_TYPE_FENCE) and the rally points (MAV_MISSION_TYPE_RALLY), written
+together so one power-cut-safe write (two copies, below) keeps all three consistent::
 
-    payload     header: format version (uint8), record bytes (uint8), item count (uint16)
-                then one 32-byte record per item, in seq order (little-endian):
+    payload     header: format version (uint8), record bytes (uint8), mission, fence and rally
+                item counts (uint16 each; format 1, read still, had the mission count only)
+                then one 32-byte record per item, mission then fence then rally, in seq order
+                (little-endian):
                 frame u8, autocontinue u8, command u16, param1..param4 f32, x i32, y i32, z f32
+
+The three share the store's `capacity` (items); the fence holds at most FENCE_MAX and the rally
+points RALLY_MAX (PX4's DM_KEY_FENCE_POINTS_MAX, DM_KEY_SAFE_POINTS_MAX), where they fit.
 
 A record holds the MISSION_ITEM_INT fields as they came, so a download returns exactly what was
 uploaded. Records have a fixed size so the capacity is known when MISSION_COUNT arrives.
 
 - `EepromMissionStore`: the mega2560's EEPROM "mission" area (two CRC-checked copies, see
-  `eeprom.py`). 496 bytes: 15 items.
+  `eeprom.py`). 496 bytes: 15 items of mission, fence and rally together.
 - `DatamanStore`: the pixhawk keeps missions where PX4 does, in a dataman-like store on an emulated
   microSD card (a Storage of `dataman_bytes()`, a file next to the EEPROM image). Like PX4's
   DM_KEY_WAYPOINTS_OFFBOARD_0/1 it has two slots of `DATAMAN_ITEMS` items; a new mission is written
@@ -26,8 +34,13 @@ from dataclasses import dataclass
 
 from .eeprom import Eeprom, EepromError
 
-FORMAT_VERSION = 1
-_HEADER = struct.Struct("<BBH")                # format version, record bytes, count
+FORMAT_VERSION = 2
+_HEADER = struct.Struct("<BBHHH")              # format version, record bytes, mission/fence/rally counts
+_HEADER_V1 = struct.Struct("<BBH")             # format 1: version, record bytes, mission count
+MISSION, FENCE, RALLY = 0, 1, 2                # MAV_MISSION_TYPE
+TYPE_NAMES = {MISSION: "mission items", FENCE: "fence items", RALLY: "rally points"}
+FENCE_MAX = 64                                 # PX4 DM_KEY_FENCE_POINTS_MAX
+RALLY_MAX = 32                                 # PX4 DM_KEY_SAFE_POINTS_MAX
 _RECORD = struct.Struct("<BBH4f2if")           # frame, autocontinue, command, param1-4, x, y, z
 RECORD_BYTES = _RECORD.size                    # 32
 DATAMAN_ITEMS = 2000                           # PX4: NUM_MISSIONS_SUPPORTED per dataman slot
@@ -105,39 +118,106 @@ class LoadReport:
     items: tuple[MissionItem, ...]
     status: str
     detail: str = ""
+    fence: tuple[MissionItem, ...] = ()
+    rally: tuple[MissionItem, ...] = ()
 
 
-def pack_items(items) -> bytes:
-    out = [_HEADER.pack(FORMAT_VERSION, RECORD_BYTES, len(items))]
-    for it in items:
+def pack_items(items, fence=(), rally=()) -> bytes:
+    out = [_HEADER.pack(FORMAT_VERSION, RECORD_BYTES, len(items), len(fence), len(rally))]
+    for it in (*items, *fence, *rally):
         out.append(_RECORD.pack(it.frame, 1 if it.autocontinue else 0, it.command, *it.params,
                                 it.x_wire, it.y_wire, it.z))
     return b"".join(out)
 
 
-def unpack_items(payload: bytes) -> tuple[MissionItem, ...]:
-    if len(payload) < _HEADER.size:
+def unpack_plan(payload: bytes) -> tuple[tuple[MissionItem, ...], ...]:
+    """(mission, fence, rally) of a payload; format 1 payloads hold a mission only."""
+    if len(payload) < _HEADER_V1.size:
         raise MissionStoreError(f"mission payload of {len(payload)} bytes has no header")
-    version, record_bytes, count = _HEADER.unpack_from(payload)
-    if version != FORMAT_VERSION or record_bytes != RECORD_BYTES:
+    version, record_bytes = payload[0], payload[1]
+    if version not in (1, FORMAT_VERSION) or record_bytes != RECORD_BYTES:
         raise MissionStoreError(f"mission format {version}/{record_bytes}, this firmware reads "
-                                f"{FORMAT_VERSION}/{RECORD_BYTES}")
-    if len(payload) != _HEADER.size + count * RECORD_BYTES:
-        raise MissionStoreError(f"mission payload of {len(payload)} bytes does not hold {count} items")
-    items = []
-    for seq in range(count):
-        frame, auto, command, p1, p2, p3, p4, x, y, z = _RECORD.unpack_from(
-            payload, _HEADER.size + seq * RECORD_BYTES)
-        items.append(MissionItem(seq, frame, command, (p1, p2, p3, p4), x, y, z, bool(auto)))
-    return tuple(items)
+                                f"1..{FORMAT_VERSION}/{RECORD_BYTES}")
+    if version == 1:
+        head, counts = _HEADER_V1.size, (_HEADER_V1.unpack_from(payload)[2], 0, 0)
+    elif len(payload) < _HEADER.size:
+        raise MissionStoreError(f"mission payload of {len(payload)} bytes has no header")
+    else:
+        head, counts = _HEADER.size, _HEADER.unpack_from(payload)[2:]
+    if len(payload) != head + sum(counts) * RECORD_BYTES:
+        raise MissionStoreError(f"mission payload of {len(payload)} bytes does not hold "
+                                f"{'+'.join(map(str, counts))} items")
+    out, off = [], head
+    for count in counts:
+        items = []
+        for seq in range(count):
+            frame, auto, command, p1, p2, p3, p4, x, y, z = _RECORD.unpack_from(payload, off)
+            off += RECORD_BYTES
+            items.append(MissionItem(seq, frame, command, (p1, p2, p3, p4), x, y, z, bool(auto)))
+        out.append(tuple(items))
+    return tuple(out)
+
+
+def unpack_items(payload: bytes) -> tuple[MissionItem, ...]:
+    return unpack_plan(payload)[MISSION]
+
+
+class _Plan:
+    """What both stores share: the plan last read or written, the room each type has, one write."""
+    capacity: int
+    board: str
+    _plan: list | None = None
+
+    def free(self, mission_type: int = MISSION) -> int:
+        """Items of ``mission_type`` that fit beside the other two types stored now."""
+        plan = self._current()
+        others = sum(len(p) for t, p in enumerate(plan) if t != mission_type)
+        cap = {FENCE: FENCE_MAX, RALLY: RALLY_MAX}.get(mission_type, self.capacity)
+        return max(0, min(cap, self.capacity - others))
+
+    def save(self, items, mission_type: int = MISSION) -> None:
+        """Store ``items`` as the plan's ``mission_type``, the other two kept."""
+        items = tuple(items)
+        free = self.free(mission_type)
+        if len(items) > free:
+            name = "items" if mission_type == MISSION else TYPE_NAMES.get(mission_type, "items")
+            others = sum(len(p) for t, p in enumerate(self._current()) if t != mission_type)
+            if free == self.capacity - others and others:
+                limit = f"the {self.board} holds {self.capacity} items in all, {others} of the other " \
+                        f"types stored: {free} free"
+            else:
+                limit = f"the {self.board} holds {free}"
+            raise MissionStoreError(f"{len(items)} {name}, {limit}")
+        plan = list(self._current())
+        plan[mission_type] = items
+        self._write(pack_items(*plan))
+        self._plan = plan
+
+    def _current(self) -> list:
+        if self._plan is None:
+            report = self.load()
+            self._plan = [report.items, report.fence, report.rally]
+        return self._plan
+
+    def _report(self, payload: bytes, status: str, detail: str = "") -> LoadReport:
+        try:
+            mission, fence, rally = unpack_plan(payload)
+        except MissionStoreError as exc:
+            self._plan = [(), (), ()]
+            return LoadReport((), "corrupt", str(exc))
+        self._plan = [mission, fence, rally]
+        return LoadReport(mission, status, detail, fence, rally)
+
+    def _write(self, payload: bytes) -> None:
+        raise NotImplementedError
 
 
 def payload_bytes(capacity: int) -> int:
     return _HEADER.size + capacity * RECORD_BYTES
 
 
-class EepromMissionStore:
-    """The mission in the EEPROM image's "mission" area (mega2560)."""
+class EepromMissionStore(_Plan):
+    """The mission, fence and rally points in the EEPROM image's "mission" area (mega2560)."""
 
     def __init__(self, eeprom: Eeprom) -> None:
         self.eeprom = eeprom
@@ -148,18 +228,14 @@ class EepromMissionStore:
         status = self.eeprom.open().areas.get("mission", "bad")
         payload = self.eeprom.read_area("mission")
         if payload is None:
+            self._plan = [(), (), ()]
             return LoadReport((), "corrupt" if status == "bad" else "empty",
                               "both copies of the EEPROM mission area are damaged" if status == "bad" else "")
-        try:
-            items = unpack_items(payload)
-        except MissionStoreError as exc:
-            return LoadReport((), "corrupt", str(exc))
-        return LoadReport(items, "recovered" if status == "recovered" else "ok")
+        return self._report(payload, "recovered" if status == "recovered" else "ok")
 
-    def save(self, items) -> None:
-        _check_fits(items, self.capacity, self.board)
+    def _write(self, payload: bytes) -> None:
         try:
-            self.eeprom.write_area("mission", pack_items(items))
+            self.eeprom.write_area("mission", payload)
         except (EepromError, OSError) as exc:
             raise MissionStoreError(f"EEPROM write failed: {exc}") from exc
 
@@ -173,8 +249,9 @@ def _dm_slot_bytes(capacity: int) -> int:
     return -(-(_DM_SLOT.size + payload_bytes(capacity)) // _LINE_BYTES) * _LINE_BYTES
 
 
-class DatamanStore:
-    """The mission in a dataman-like store of two slots (pixhawk; PX4 keeps it on the microSD)."""
+class DatamanStore(_Plan):
+    """The mission, fence and rally points in a dataman-like store of two slots (pixhawk; PX4
+    keeps them on the microSD)."""
 
     def __init__(self, storage, board: str = "pixhawk", capacity: int = DATAMAN_ITEMS) -> None:
         if storage.size != dataman_bytes(capacity):
@@ -189,22 +266,17 @@ class DatamanStore:
     def load(self) -> LoadReport:
         best, damaged = self._scan()
         if best is None:
+            self._plan = [(), (), ()]
             if damaged:
                 return LoadReport((), "corrupt", "both dataman mission slots fail their CRC")
             return LoadReport((), "empty")
-        try:
-            items = unpack_items(best[2])
-        except MissionStoreError as exc:
-            return LoadReport((), "corrupt", str(exc))
-        return LoadReport(items, "recovered" if damaged else "ok",
-                          "one dataman mission slot fails its CRC" if damaged else "")
+        return self._report(best[2], "recovered" if damaged else "ok",
+                            "one dataman mission slot fails its CRC" if damaged else "")
 
-    def save(self, items) -> None:
-        _check_fits(items, self.capacity, self.board)
+    def _write(self, payload: bytes) -> None:
         best, _ = self._scan()
         seq = 1 if best is None else best[1] + 1
         target = self._slots[1] if best is not None and best[0] == self._slots[0] else self._slots[0]
-        payload = pack_items(items)
         head = _DM_SLOT.pack(_DM_TAG, seq, len(payload), 0)[:12]
         crc = zlib.crc32(head + payload)
         try:
@@ -231,7 +303,3 @@ class DatamanStore:
             valid.append((off, seq, payload))
         return (max(valid, key=lambda v: v[1]) if valid else None), damaged
 
-
-def _check_fits(items, capacity: int, board: str) -> None:
-    if len(items) > capacity:
-        raise MissionStoreError(f"{len(items)} items, the {board} holds {capacity}")

@@ -79,14 +79,14 @@ def test_a_corrupt_eeprom_mission_area_is_reported_and_read_as_no_mission(tmp_pa
     assert report.status == "corrupt" and report.items == ()
 
 
-@pytest.mark.parametrize("cut", [0, 1, 63, 64, 200, 403, 404, 447])
+@pytest.mark.parametrize("cut", [0, 1, 63, 64, 200, 407, 408, 447])
 def test_a_dataman_write_cut_off_leaves_the_old_mission_or_the_whole_new_one(cut):
     storage = MemoryStorage(dataman_bytes())
     DatamanStore(storage).save(mission(10))
     storage = MemoryStorage(dataman_bytes(), bytes(storage.durable), fault_after_bytes=cut,
                             on_fault=raise_power_cut)
-    with pytest.raises(PowerCut):                       # the write is 7 lines, 404 bytes of them new
+    with pytest.raises(PowerCut):                       # the write is 7 lines, 408 bytes of them new (format 2 header: 8 bytes)
         DatamanStore(storage).save(mission(12, lat0=20.0))
     report = DatamanStore(storage.reboot()).load()
-    expected = mission(10) if cut < 16 + 4 + 12 * 32 else mission(12, lat0=20.0)
+    expected = mission(10) if cut < 16 + 8 + 12 * 32 else mission(12, lat0=20.0)
     assert same(report.items, expected)
