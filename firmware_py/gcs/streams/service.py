@@ -3,7 +3,10 @@ interval commands, REQUEST_MESSAGE, and CAMERA_TRIGGER for each photo the naviga
 
 Streams are per link (``LinkState.intervals_us``), changed by MAV_CMD_SET_MESSAGE_INTERVAL
 (interval -1 disables, 0 restores the default) and read by MAV_CMD_GET_MESSAGE_INTERVAL.
-Any streamable message can also be asked for once with MAV_CMD_REQUEST_MESSAGE.
+Any streamable message can also be asked for once with MAV_CMD_REQUEST_MESSAGE, and so can
+MISSION_CURRENT (the mission service broadcasts it at 1 Hz) and MESSAGE_INTERVAL (param2: of which
+message); an id the vehicle does not send, or one it has no data for yet, is DENIED, as PX4's
+``handle_request_message_command`` answers.
 
 A stream is sampled at multiples of its interval on the firmware clock (``next_multiple``), after
 a SET_MESSAGE_INTERVAL too: the sample times do not depend on the tick a request arrived at
@@ -27,6 +30,24 @@ from .sources import StreamSources
 
 M = mavlink
 STREAMS = {**status.STREAMS, **state.STREAMS, "HOME_POSITION": home_position}   # message name -> builder
+UINT16_MAX = 0xFFFF
+_CURRENT_FIELDS = set(M.MAVLink_mission_current_message.fieldnames)
+
+
+def mission_current(src: StreamSources, mav, now: int) -> list:
+    """MISSION_CURRENT as gcs/missions.py broadcasts it (PX4: total UINT16_MAX with no mission)."""
+    progress = getattr(src.commander, "mission", None)
+    if progress is None:
+        return []
+    n = len(progress.items)
+    fields = {"total": n if n else UINT16_MAX,
+              "mission_state": progress.state if n else M.MISSION_STATE_NO_MISSION,
+              "mission_mode": progress.mode}
+    return [mav.mission_current_encode(progress.current, **{k: v for k, v in fields.items() if k in _CURRENT_FIELDS})]
+
+
+# sent by other rooms on their own schedule, not a stream here, but REQUEST_MESSAGE answers them
+REQUEST_ONLY = {M.MAVLINK_MSG_ID_MISSION_CURRENT: ("MISSION_CURRENT", mission_current)}
 
 
 def next_multiple(now_us: int, interval_us: int, *, inclusive: bool = False) -> int:
@@ -107,7 +128,13 @@ class StreamService:
         msgid = c.p[0]
         if is_set(msgid) and int(msgid) == M.MAVLINK_MSG_ID_MESSAGE_INTERVAL:   # param2: of which message
             return self.get_message_interval(Command(M.MAV_CMD_GET_MESSAGE_INTERVAL, (c.p[1], *c.p[1:])), ls, now)
-        name = MSG_NAMES.get(int(msgid)) if _msgid_ok(msgid) else None
+        if not _msgid_ok(msgid):
+            return CommandResult(Outcome.DENIED, "")
+        extra = REQUEST_ONLY.get(int(msgid))
+        if extra is not None:
+            msgs = extra[1](self.src, ls.mav, now)
+            return Reply(Outcome.ACCEPTED, messages=tuple(msgs)) if msgs else CommandResult(Outcome.DENIED, "")
+        name = MSG_NAMES.get(int(msgid))
         if name is None:
             return CommandResult(Outcome.DENIED, "")         # PX4: a message it cannot send is DENIED
         return self.requested(ls, name, now)
