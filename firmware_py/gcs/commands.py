@@ -16,6 +16,7 @@ from quadsitl_common.mavlink_udp import mavlink
 
 from ..navigation.commander import CommandResult, Outcome
 from . import px4_modes
+from .flight_commands import FlightCommands
 from .router import LinkState, Router
 from .views import CommanderView, ParamStoreView, VehicleView
 
@@ -199,10 +200,11 @@ class VehicleCommands:
         self.router = router
         self.missions = missions                # MissionService or None: DO_SET_MISSION_CURRENT -1
         self.reboot_requested = False
+        self.flight = FlightCommands(commander, view)     # orbit, altitude, yaw, home, camera
 
     def table(self) -> dict[int, CommandHandler]:
         c = self.commander
-        return {
+        return {**self.flight.table(),
             M.MAV_CMD_COMPONENT_ARM_DISARM: self.arm_disarm,
             M.MAV_CMD_NAV_TAKEOFF: self.takeoff,
             M.MAV_CMD_NAV_LAND: lambda cmd, ls, now: c.land(),

@@ -52,6 +52,16 @@ class CommanderView(Protocol):
     def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, yaw_rad: float) -> CommandResult:
         """Go to the position and hold there; NaN yaw keeps the heading."""
 
+    def orbit(self, radius_m: float, velocity_m_s: float, yaw_behaviour: float,
+              lat_deg: float, lon_deg: float, alt_amsl_m: float) -> CommandResult:
+        """DO_ORBIT (NaN: "not set", as PX4 reads it)."""
+
+    def change_altitude(self, alt_amsl_m: float) -> CommandResult: ...
+    def condition_yaw(self, angle_deg: float, rate_deg_s: float, direction: float, relative: float) -> CommandResult: ...
+
+    def set_home(self, use_current: bool, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> CommandResult:
+        """DO_SET_HOME: here, or the point (NaN altitude: the present home's)."""
+
     def land_start(self) -> CommandResult: ...
     def set_trigger_distance(self, dist_m: float) -> CommandResult | None: ...
     def start_capture(self, interval_s: float, count: float) -> CommandResult: ...

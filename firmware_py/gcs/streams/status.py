@@ -15,6 +15,7 @@ SENSOR_BITS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCE
                M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS |
                M.MAV_SYS_STATUS_AHRS | M.MAV_SYS_STATUS_SENSOR_BATTERY)
 PREARM_BIT = M.MAV_SYS_STATUS_PREARM_CHECK
+GEOFENCE_BIT = M.MAV_SYS_STATUS_GEOFENCE
 # What we really do (AUTOPILOT_VERSION.capabilities): MISSION_ITEM_INT missions, COMMAND_INT,
 # bytewise PARAM_VALUE encoding, MAVLink 2. Not: offboard setpoints, terrain; nor FTP yet (gcs/ftp.py serves it).
 CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT |
@@ -52,10 +53,29 @@ def heartbeat(src: StreamSources, mav, now: int) -> list:
                                  system_status(src))]
 
 
+def geofence_bits(src: StreamSources) -> tuple[int, int]:
+    """(present and enabled, healthy) MAV_SYS_STATUS_GEOFENCE bits, as PX4's health report gives
+    them: present and enabled when GF_ACTION acts and a fence exists (GF_MAX_HOR_DIST or
+    GF_MAX_VER_DIST > 0); healthy unless the vehicle is outside it. (A health bit is set for what
+    is not present too, as PX4 sets it for every component without an error: MAVProxy's fence
+    module says "fence breach" on a clear health bit whatever the present bit says.)"""
+    p = src.params.get
+    gh, gv = p("GF_MAX_HOR_DIST"), p("GF_MAX_VER_DIST")
+    present = GEOFENCE_BIT if int(p("GF_ACTION")) != 0 and (gh > 0.0 or gv > 0.0) else 0
+    c, est = src.commander, src.view.estimate
+    breached = bool(c.failsafe and "geofence" in c.failsafe)
+    if present and est is not None and c.home_ned is not None and c.armed:
+        (hn, he, hd), (n, e, d) = c.home_ned, est.pos_ned_m
+        breached = breached or (gh > 0.0 and math.hypot(n - hn, e - he) > gh) or (gv > 0.0 and hd - d > gv)
+    return present, 0 if breached else GEOFENCE_BIT
+
+
 def sys_status(src: StreamSources, mav, now: int) -> list:
     v = src.view
     health = v.sensor_health_bits() & SENSOR_BITS
-    present = SENSOR_BITS | PREARM_BIT
+    fence_present, fence_health = geofence_bits(src)
+    present = SENSOR_BITS | PREARM_BIT | fence_present
+    health |= fence_health
     if src.commander.prearm_failure() is None:
         health |= PREARM_BIT
     b = v.batteries()

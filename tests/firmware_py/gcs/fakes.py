@@ -84,6 +84,18 @@ class FakeCommander:
     def land(self):
         return self._do("land")
 
+    def orbit(self, radius_m, velocity_m_s, yaw_behaviour, lat_deg, lon_deg, alt_amsl_m):
+        return self._do("orbit", radius_m, velocity_m_s, yaw_behaviour, lat_deg, lon_deg, alt_amsl_m)
+
+    def change_altitude(self, alt_amsl_m):
+        return self._do("change_altitude", alt_amsl_m)
+
+    def condition_yaw(self, angle_deg, rate_deg_s, direction, relative):
+        return self._do("condition_yaw", angle_deg, rate_deg_s, direction, relative)
+
+    def set_home(self, use_current, lat_deg, lon_deg, alt_amsl_m):
+        return self._do("set_home", use_current, lat_deg, lon_deg, alt_amsl_m)
+
     def start_capture(self, interval_s, count):
         return self._do("start_capture", interval_s, count)
 
