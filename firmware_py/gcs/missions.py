@@ -10,8 +10,9 @@ The vehicle drives an upload: a request not answered within `RETRY_TIMEOUT_US` o
 clock (sim time) is sent again, `MAX_TRIES` times in all, then the upload ends with MISSION_ACK
 ERROR. Items are checked as they arrive (mission_checks.py); the first bad one ends the upload
 with an ACK code that says what is wrong, plus a STATUSTEXT. The mission in force changes only
-when the last item is accepted and stored. Only MAV_MISSION_TYPE_MISSION is kept: fence and rally uploads
-are refused with UNSUPPORTED, their downloads answered with COUNT 0.
+when the last item is accepted and stored. The three mission types are served alike (PX4):
+MISSION, FENCE and RALLY, each uploaded, downloaded and cleared on its own, stored together
+(mission_store.py) and handed to navigation (mission_geo.py: fence and rally checks).
 
 Partners: one upload at a time (PX4: another client's MISSION_COUNT meanwhile gets MISSION_ACK
 ERROR), but a download per client (link, sysid, compid), of the mission as it was when asked: no
@@ -32,7 +33,6 @@ upload may hold is the navigator's table (``navigation.mission_commands.COMMANDS
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Callable, Protocol
 
 from quadsitl_common import mission_items as mi
@@ -41,6 +41,8 @@ from quadsitl_common.mavlink_udp import mavlink
 from ..navigation.mission import Mission
 from ..storage.mission_store import LoadReport, MissionItem, MissionStoreError
 from .mission_checks import check_item, item_from_message
+from .mission_geo import LABELS, NAMES, check_geo_plan, geo_item_from_message, hand_over
+from .mission_transfer import Transfer as _Transfer, client_ids as _ids, client_key as _key
 
 __all__ = ["MissionItem", "MissionNavigator", "MissionService"]
 
@@ -55,20 +57,7 @@ UINT16_MAX = 65535
 MAX_DOWNLOADS = 8                     # downloads kept at once; beyond, the one idle longest ends
 
 _CURRENT_FIELDS = set(M.MAVLink_mission_current_message.fieldnames)
-
-
-@dataclass
-class _Transfer:
-    ls: object                        # LinkState of the client (link + codec)
-    ids: tuple[int, int]              # client sysid, compid
-    count: int
-    mission_type: int = M.MAV_MISSION_TYPE_MISSION
-    next_seq: int = 0                 # upload: the item we wait for
-    items: list = field(default_factory=list)
-    snapshot: tuple = ()              # download: the mission as it was at MISSION_REQUEST_LIST
-    current_seq: int = 0
-    tries: int = 0
-    last_us: int = 0                  # upload: last request sent; download: last request received
+MISSION, FENCE, RALLY = M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY
 
 
 class MissionNavigator(Protocol):
@@ -112,6 +101,8 @@ class MissionService:
         self._reached_left = 0
         self._announce = True             # send MISSION_CURRENT (and ITEM_REACHED) at the next update
         self._next_current_us = 0
+        self._geo_ok = hasattr(store, "free")     # a store that keeps fence and rally points
+        self.geo: dict[int, tuple] = {FENCE: (), RALLY: ()}   # in force; navigation has a copy
         self.load_report, self.load_problem = self._load()
 
     # ------------------------------------------------------------------ navigation's mission, read
@@ -122,6 +113,9 @@ class MissionService:
     @property
     def current(self) -> int:
         return self.navigator.mission.current
+
+    def items_of(self, mission_type: int) -> tuple:
+        return self.mission if mission_type == MISSION else self.geo.get(mission_type, ())
 
     def handlers(self) -> dict[str, Callable]:
         """MAVLink message name -> handler(link_state, msg, now_us), for GcsServices."""
@@ -182,23 +176,24 @@ class MissionService:
                 return
             self._upload = None               # the client started over with another mission
         self._downloads.pop(_key(ls, ids), None)   # others' downloads go on with their snapshot
-        if msg.mission_type != M.MAV_MISSION_TYPE_MISSION:
-            # nothing stored but missions: an empty fence/rally plan is what we have, any other is refused
+        kind = msg.mission_type
+        if kind not in (MISSION, FENCE, RALLY) or (kind != MISSION and not self._geo_ok):
             if msg.count:
-                self.notify(M.MAV_SEVERITY_WARNING, f"Mission type {msg.mission_type} not supported "
-                                                    f"(no fence or rally points)")
-            self._ack(ls, ids, M.MAV_MISSION_UNSUPPORTED if msg.count else M.MAV_MISSION_ACCEPTED,
-                      msg.mission_type)
+                self.notify(M.MAV_SEVERITY_WARNING, f"Mission type {kind} not supported")
+            self._ack(ls, ids, M.MAV_MISSION_UNSUPPORTED if msg.count else M.MAV_MISSION_ACCEPTED, kind)
             return
-        if msg.count > self.store.capacity:
-            self.notify(M.MAV_SEVERITY_WARNING, f"Mission rejected: {msg.count} items, the "
-                                                f"{self.store.board} holds {self.store.capacity}")
-            self._ack(ls, ids, M.MAV_MISSION_NO_SPACE)
+        free = self.store.free(kind) if self._geo_ok else self.store.capacity
+        if msg.count > free:
+            beside = "" if free == self.store.capacity else " beside what is stored"
+            self.notify(M.MAV_SEVERITY_WARNING, f"{LABELS[kind]} rejected: {msg.count} {NAMES[kind]}, "
+                                                f"the {self.store.board} holds {free}{beside}")
+            self._ack(ls, ids, M.MAV_MISSION_NO_SPACE, kind)
             return
         if msg.count == 0:
-            self._ack(ls, ids, M.MAV_MISSION_ACCEPTED if self._replace([], 0) else M.MAV_MISSION_ERROR)
+            self._ack(ls, ids, M.MAV_MISSION_ACCEPTED if self._replace([], 0, kind) else M.MAV_MISSION_ERROR,
+                      kind)
             return
-        self._upload = _Transfer(ls, ids, msg.count)
+        self._upload = _Transfer(ls, ids, msg.count, kind)
         self._request(self._upload, now)
 
     def handle_mission_item(self, ls, msg, now: int) -> None:
@@ -210,7 +205,7 @@ class MissionService:
             last = self._last_upload
             if up is None and last is not None and self._same(last, ls, ids) and msg.seq < last.count:
                 if msg.seq == last.count - 1:    # our final ACK was lost: say it again
-                    self._ack(ls, ids, M.MAV_MISSION_ACCEPTED)
+                    self._ack(ls, ids, M.MAV_MISSION_ACCEPTED, last.mission_type)
                 return                           # PX4: ERROR; a stale duplicate is harmless here
             self._ack(ls, ids, M.MAV_MISSION_ERROR, msg.mission_type)
             if up is None:
@@ -226,7 +221,8 @@ class MissionService:
         if msg.seq > up.next_seq:
             self._request(up, now)               # out of sequence: ask again for the one we need
             return
-        item, code, reason = item_from_message(msg, up.count)
+        item, code, reason = item_from_message(msg, up.count) if up.mission_type == MISSION else \
+            geo_item_from_message(msg, up.mission_type)
         if item is None:
             return self._abort(up, code, f"item {msg.seq} {reason}")
         up.items.append(item)
@@ -237,28 +233,32 @@ class MissionService:
         if up.next_seq < up.count:
             self._request(up, now)
             return
+        code, reason = check_geo_plan(up.items, up.mission_type)
+        if code != M.MAV_MISSION_ACCEPTED:
+            return self._abort(up, code, reason)
         self._upload, self._last_upload = None, up
-        ok = self._replace(up.items, up.current_seq)
-        self._ack(ls, ids, M.MAV_MISSION_ACCEPTED if ok else M.MAV_MISSION_ERROR)
+        ok = self._replace(up.items, up.current_seq, up.mission_type)
+        self._ack(ls, ids, M.MAV_MISSION_ACCEPTED if ok else M.MAV_MISSION_ERROR, up.mission_type)
 
     def handle_mission_request_list(self, ls, msg, now: int) -> None:
         if not self._for_us(msg):
             return
-        ids = _ids(msg)
-        if msg.mission_type != M.MAV_MISSION_TYPE_MISSION:
-            ls.link.send(ls.mav.mission_count_encode(*ids, 0, msg.mission_type).pack(ls.mav))
+        ids, kind = _ids(msg), msg.mission_type
+        if kind not in (MISSION, FENCE, RALLY):
+            ls.link.send(ls.mav.mission_count_encode(*ids, 0, kind).pack(ls.mav))
             return
         if self._upload is not None and self._same(self._upload, ls, ids):
             self.notify(M.MAV_SEVERITY_INFO, "Mission download request ignored, transfer active")
             return
         key = _key(ls, ids)
         self._downloads.pop(key, None)
-        if self.mission:
+        items = self.items_of(kind)
+        if items:
             if len(self._downloads) >= MAX_DOWNLOADS:
                 idle = min(self._downloads, key=lambda k: self._downloads[k].last_us)
                 del self._downloads[idle]
-            self._downloads[key] = _Transfer(ls, ids, len(self.mission), snapshot=self.mission, last_us=now)
-        ls.link.send(ls.mav.mission_count_encode(*ids, len(self.mission)).pack(ls.mav))
+            self._downloads[key] = _Transfer(ls, ids, len(items), kind, snapshot=items, last_us=now)
+        ls.link.send(ls.mav.mission_count_encode(*ids, len(items), kind).pack(ls.mav))
 
     def handle_mission_request(self, ls, msg, now: int) -> None:
         """MISSION_REQUEST_INT is answered with MISSION_ITEM_INT; the legacy MISSION_REQUEST with
@@ -271,11 +271,11 @@ class MissionService:
             return                      # no download from this client: ignored, as PX4 does
         if msg.seq >= dl.count:
             del self._downloads[_key(ls, ids)]
-            self._ack(ls, ids, M.MAV_MISSION_INVALID_SEQUENCE)
+            self._ack(ls, ids, M.MAV_MISSION_INVALID_SEQUENCE, dl.mission_type)
             return
         dl.last_us = now
         it = dl.snapshot[msg.seq]
-        current = int(it.seq == self.current)
+        current = int(it.seq == self.current and dl.mission_type == MISSION)
         if msg.get_type() == "MISSION_REQUEST":
             frame = FLOAT_FRAME.get(it.frame, it.frame)
             ls.link.send(ls.mav.mission_item_encode(
@@ -307,8 +307,9 @@ class MissionService:
         self._upload = None
         self._downloads.pop(_key(ls, ids), None)
         ok = True
-        if msg.mission_type in (M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_ALL):
-            ok = self._replace([], 0)
+        for kind in (MISSION, FENCE, RALLY):
+            if msg.mission_type in (kind, M.MAV_MISSION_TYPE_ALL) and (kind == MISSION or self._geo_ok):
+                ok = self._replace([], 0, kind) and ok
         self._ack(ls, ids, M.MAV_MISSION_ACCEPTED if ok else M.MAV_MISSION_ERROR, msg.mission_type)
 
     def handle_mission_set_current(self, ls, msg, now: int) -> None:
@@ -335,15 +336,24 @@ class MissionService:
         elif report.status == "recovered" and not problem:
             problem = f"Stored mission: newest copy damaged, previous mission of {len(items)} items used"
         self.navigator.load_mission(tuple(items))
+        for kind, stored in ((FENCE, getattr(report, "fence", ())), (RALLY, getattr(report, "rally", ()))):
+            if check_geo_plan(stored, kind)[0] != M.MAV_MISSION_ACCEPTED:
+                stored, problem = (), problem or f"Stored {NAMES[kind]} refused; none in force"
+            self.geo[kind] = tuple(stored)
+            hand_over(self.navigator, kind, stored)
         return report, problem
 
-    def _replace(self, items, current_seq: int) -> bool:
-        """Store `items` and make them the mission; False (old mission kept) if storing fails."""
+    def _replace(self, items, current_seq: int, kind: int = MISSION) -> bool:
+        """Store `items` as the plan's `kind` and put them in force; False (old kept) if storing fails."""
         try:
-            self.store.save(items)
+            self.store.save(items, kind) if kind != MISSION else self.store.save(items)
         except MissionStoreError as exc:
-            self.notify(M.MAV_SEVERITY_ERROR, f"Mission not stored: {exc}; old mission kept")
+            self.notify(M.MAV_SEVERITY_ERROR, f"{LABELS[kind]} not stored: {exc}; old one kept")
             return False
+        if kind != MISSION:
+            self.geo[kind] = tuple(items)
+            hand_over(self.navigator, kind, items)
+            return True
         self._reached, self._reached_left = None, 0
         self._reached_serial = self.navigator.mission.reached_serial
         self._announce = True
@@ -386,11 +396,3 @@ class MissionService:
     def _same(t: _Transfer, ls, ids) -> bool:
         return t.ls is ls and t.ids == ids
 
-
-def _ids(msg) -> tuple[int, int]:
-    return msg.get_srcSystem(), msg.get_srcComponent()
-
-
-def _key(ls, ids: tuple[int, int]) -> tuple:
-    """A client: its link and its (sysid, compid)."""
-    return (id(ls), *ids)

@@ -388,8 +388,22 @@ def test_messages_for_another_vehicle_are_ignored():
 
 # ---------------------------------------------------------------------------- fence, rally, clear
 @pytest.mark.parametrize("kind", [M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY])
-def test_fence_and_rally_uploads_are_unsupported_and_download_empty(kind):
-    v = Vehicle()
+def test_fence_and_rally_uploads_are_unsupported_where_the_store_keeps_missions_only(kind):
+    # (the board stores keep all three: tests/firmware_py/gcs/test_missions_fence.py)
+    class MissionOnly:
+        board, capacity = "pixhawk", 50
+
+        def __init__(self):
+            self.items = ()
+
+        def load(self):
+            from firmware_py.storage.mission_store import LoadReport
+            return LoadReport(self.items, "ok")
+
+        def save(self, items):
+            self.items = tuple(items)
+
+    v = Vehicle(MissionOnly())
     v.upload(plan(v))
     ack = one(v.exchange(v.client.mission_count_encode(1, 1, 4, kind)), "MISSION_ACK")
     assert (ack.type, ack.mission_type) == (M.MAV_MISSION_UNSUPPORTED, kind)
