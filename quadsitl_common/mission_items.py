@@ -33,6 +33,7 @@ CMD_NAV_LAND = 21
 CMD_NAV_TAKEOFF = 22
 CMD_NAV_LOITER_TO_ALT = 31
 CMD_NAV_DELAY = 93
+CMD_CONDITION_YAW = 115           # param1 angle deg, param2 rate, param3 direction, param4 relative
 CMD_DO_JUMP = 177
 CMD_DO_CHANGE_SPEED = 178
 CMD_DO_SET_SERVO = 183

@@ -7,7 +7,8 @@ started and its ``start`` returns the seq to go on with (the next one, or a DO_J
 The table is also what the GCS upload validator accepts (gcs/missions.py): one list of what the
 firmware flies. LOITER_TURNS and LOITER_TO_ALT are reached at their position and altitude (a
 multicopter does not orbit here); DO_SET_SERVO has no output to move (the outputs are the
-motors) and is skipped, said so.
+motors) and is skipped, said so. CONDITION_YAW (ArduPilot copter missions) turns in place and
+is done when the heading is reached.
 
 The rows hold no state: they ask the mission (``MissionExecutor``, mission.py) and the vehicle
 flying it (``ItemVehicle``, the Commander) through the narrow views below, and never set a mode.
@@ -23,6 +24,7 @@ from quadsitl_common.rotations import wrap_pi
 from ..messages import StateEstimate
 from .reference import ReferenceGenerator
 from .trajectory import finite
+from .yaw import yaw_target
 
 YAW_TO_WAYPOINT_MIN_M = 1.0 # a waypoint with yaw NaN this far away or more is faced
 
@@ -120,6 +122,21 @@ def _start_rtl(m: MissionExecutor, v: ItemVehicle, it: MissionItem, now_us) -> N
     v.notify(6, "Mission: returning to launch")
 
 
+def _start_condition_yaw(m: MissionExecutor, v: ItemVehicle, it: MissionItem, now_us) -> None:
+    # ArduPilot copter's CONDITION_YAW: param1 angle, param3 direction, param4 relative; the
+    # position target is kept and the item is done when the heading is (2 deg). A bad item is
+    # said and passed over (the upload does not check its parameters).
+    target, why = yaw_target(v.ref.yaw_sp, it.params[0], it.params[2], it.params[3])
+    if why:
+        v.notify(4, f"Mission: item {it.seq} CONDITION_YAW skipped: {why}")
+        return
+    v.ref.face(target)
+
+
+def _verify_heading(m: MissionExecutor, v: ItemVehicle, est: StateEstimate, it: MissionItem) -> bool:
+    return v.ref.yaw.arrived(v.ref.yaw_sp)
+
+
 def _verify_hold_param1(m: MissionExecutor, v: ItemVehicle, est: StateEstimate, it: MissionItem) -> bool:
     return m.arrive_and_hold(v, est, it, it.params[0] if finite(it.params[0]) else 0.0)
 
@@ -204,6 +221,7 @@ COMMANDS: dict[int, tuple[Start, Verify | None]] = {
     mi.CMD_NAV_TAKEOFF: (_start_takeoff, _verify_position),
     mi.CMD_NAV_LOITER_TO_ALT: (_start_position, _verify_position),
     mi.CMD_NAV_DELAY: (_start_delay, _verify_delay),
+    mi.CMD_CONDITION_YAW: (_start_condition_yaw, _verify_heading),
     mi.CMD_DO_JUMP: (_do_jump, None),
     mi.CMD_DO_CHANGE_SPEED: (_do_change_speed, None),
     mi.CMD_DO_SET_SERVO: (_do_servo, None),

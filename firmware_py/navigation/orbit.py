@@ -35,7 +35,7 @@ DEFAULT_RADIUS_M, DEFAULT_VELOCITY_M_S = 1.0, 1.0   # PX4's orbit before any par
 YAW_FRONT_TO_CENTRE, YAW_HOLD_INITIAL, YAW_UNCONTROLLED, YAW_FRONT_TANGENT, YAW_RC = range(5)
 YAW_NAMES = ("front to centre", "initial heading", "uncontrolled (held)", "front tangent", "RC (held)")
 RAMP_ACC_SHARE = 0.5            # the speed-up uses at most this share of MPC_ACC_HOR along the path
-ARRIVED_M, ARRIVED_M_S = 0.05, 0.05       # the approach is over: on the circle's entry point, at rest
+ARRIVED_M, ARRIVED_M_S = 0.002, 0.005     # the approach is over: on the entry point, at rest (no step after)
 
 
 def orbit_refusal(radius_m: float, velocity_m_s: float, yaw_behaviour: float, centre_ne, down_m: float,
