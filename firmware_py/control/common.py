@@ -1,5 +1,5 @@
 """Small pieces shared by the control laws: the output record, error limits, switching functions,
-the idle law."""
+the cascade laws' argument checks and armed switch (CascadeLaw), the idle law."""
 from __future__ import annotations
 
 import math
@@ -48,6 +48,45 @@ def get_switching(name: str) -> Callable[[float], float]:
     except KeyError:
         raise ValueError(f"unknown switching function {name!r}; choose one of {sorted(SWITCHING)}"
                          ) from None
+
+
+def check_cascade_args(positive: dict, non_negative: dict, *, max_yaw_err_rad: float,
+                       max_tilt_rad: float) -> None:
+    """The argument checks the cascade laws share: ValueError naming the first bad one."""
+    for name, v in positive.items():
+        if not (math.isfinite(v) and v > 0.0):
+            raise ValueError(f"{name} must be positive and finite, got {v!r}")
+    for name, v in non_negative.items():
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f"{name} must be >= 0 and finite, got {v!r}")
+    if max_yaw_err_rad > math.pi:
+        raise ValueError("max_yaw_err_rad must be at most pi")
+    if max_tilt_rad >= math.radians(80.0):
+        raise ValueError("max_tilt_rad must be below 80 deg")
+
+
+class CascadeLaw:
+    """What the cascade laws (ISMC/SMC, the linear cascades) share: the armed switch (disarming
+    resets every state, ``reset`` is the law's) and no use for per-pack voltages."""
+
+    holds_attitude = False            # no programmed-attitude mode (ALTCTL): position only
+    _armed = False
+
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    @armed.setter
+    def armed(self, value: bool) -> None:
+        if not value:
+            self.reset()
+        self._armed = bool(value)
+
+    def reset(self) -> None:
+        raise NotImplementedError
+
+    def pack_voltages(self, volts) -> None:
+        """Per-pack voltages (10 Hz); these laws do not weight motors by their packs."""
 
 
 def all_finite(values) -> bool:

@@ -71,7 +71,8 @@ from quadsitl_common.rotations import wrap_pi
 from ..messages import Reference, StateEstimate
 from ..model import VehicleModel
 from .allocation import PlusAllocator
-from .common import ControlOutput, ErrorLimits, all_finite, get_switching
+from .common import (CascadeLaw, ControlOutput, ErrorLimits, all_finite, check_cascade_args,
+                     get_switching)
 from .siso import SampleClock
 from .tilt import TiltLimits, collective_n, desired_tilt, euler_rates
 
@@ -128,7 +129,7 @@ class DesiredRateFilter:
         return self.rate[0], self.rate[1]
 
 
-class Ismc:
+class Ismc(CascadeLaw):
     """ISMC cascade: StateEstimate + Reference -> four ESC volts.
 
     Gains: ``lambda_*`` [1/s]; ``k_pos``/``k_alt`` [m/s^2] with ``phi_pos``/``phi_alt`` [m/s];
@@ -173,17 +174,9 @@ class Ismc:
                         att_int_limit_rad_s=att_int_limit_rad_s,
                         desired_rate_tau_s=desired_rate_tau_s, dt_nominal_s=dt_nominal_s,
                         dt_max_s=dt_max_s)
-        for name, v in positive.items():
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"{name} must be positive and finite, got {v!r}")
-        for name, v in dict(k_pos=k_pos, k_alt=k_alt, k_att=k_att, k_yaw=k_yaw,
-                            drag_n_s_m=drag_n_s_m).items():
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"{name} must be >= 0 and finite, got {v!r}")
-        if max_yaw_err_rad > math.pi:
-            raise ValueError("max_yaw_err_rad must be at most pi")
-        if max_tilt_rad >= 80.0 * DEG:
-            raise ValueError("max_tilt_rad must be below 80 deg")
+        check_cascade_args(positive, dict(k_pos=k_pos, k_alt=k_alt, k_att=k_att, k_yaw=k_yaw,
+                                          drag_n_s_m=drag_n_s_m),
+                           max_yaw_err_rad=max_yaw_err_rad, max_tilt_rad=max_tilt_rad)
         if desired_rates not in ("filtered", "zero"):
             raise ValueError(f"desired_rates must be 'filtered' or 'zero', got {desired_rates!r}")
         self.model = model
@@ -210,21 +203,6 @@ class Ismc:
         self.armed = armed
 
     # ------------------------------------------------------------------ state
-    @property
-    def armed(self) -> bool:
-        return self._armed
-
-    @armed.setter
-    def armed(self, value: bool) -> None:
-        if not value:
-            self.reset()
-        self._armed = bool(value)
-
-    holds_attitude = False            # no programmed-attitude mode (ALTCTL): position only
-
-    def pack_voltages(self, volts) -> None:
-        """Per-pack voltages (10 Hz); the ISMC does not weight motors by their packs."""
-
     def reset(self) -> None:
         """Zero the integrators and the desired-rate filters (called while disarmed)."""
         self.int_pos = [0.0, 0.0, 0.0]          # int(e) N, E, D [m s]

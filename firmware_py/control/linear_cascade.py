@@ -42,7 +42,7 @@ from quadsitl_common.rotations import wrap_pi
 from ..messages import Reference, StateEstimate
 from ..model import VehicleModel
 from .allocation import PlusAllocator
-from .common import ControlOutput, ErrorLimits, all_finite
+from .common import CascadeLaw, ControlOutput, ErrorLimits, all_finite, check_cascade_args
 from .design.seed000 import CascadeDesign
 from .disturbance_observer import DisturbanceObserver
 from .siso import SampleClock, SisoSection
@@ -77,7 +77,7 @@ class FeedForwardAttitude:
         self.prev = (phi, theta, rate[0], rate[1])
 
 
-class LinearCascade:
+class LinearCascade(CascadeLaw):
     """Linear cascade of seed 000: StateEstimate + Reference -> four ESC volts (the Ismc interface).
 
     ``design`` holds the attitude and position compensators (``design.seed000.design_cascade``)
@@ -88,8 +88,6 @@ class LinearCascade:
     0.5 m/s^2, lead 2.4 m, the seed's figures), which a 1 m clamp would turn into a drift; the
     cruise at the limit (PD: z e_max = 2.9 m/s) stays under the 4 m/s of eq. 5.25.
     """
-
-    holds_attitude = False            # no programmed-attitude mode (ALTCTL): position only
 
     def __init__(self, model: VehicleModel, design: CascadeDesign, *,
                  tracking: bool = False, observer_rad_s: float | None = None,
@@ -106,15 +104,8 @@ class LinearCascade:
                         pos_int_limit_m_s2=pos_int_limit_m_s2,
                         att_int_limit_rad_s2=att_int_limit_rad_s2, ff_tau_s=ff_tau_s,
                         dt_nominal_s=dt_nominal_s, dt_max_s=dt_max_s)
-        for name, v in positive.items():
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"{name} must be positive and finite, got {v!r}")
-        if not (math.isfinite(drag_n_s_m) and drag_n_s_m >= 0.0):
-            raise ValueError(f"drag_n_s_m must be >= 0 and finite, got {drag_n_s_m!r}")
-        if max_yaw_err_rad > math.pi:
-            raise ValueError("max_yaw_err_rad must be at most pi")
-        if max_tilt_rad >= 80.0 * DEG:
-            raise ValueError("max_tilt_rad must be below 80 deg")
+        check_cascade_args(positive, dict(drag_n_s_m=drag_n_s_m),
+                           max_yaw_err_rad=max_yaw_err_rad, max_tilt_rad=max_tilt_rad)
         self.model = model
         self.design = design
         self.alloc = PlusAllocator(model)
@@ -135,19 +126,6 @@ class LinearCascade:
         self.armed = armed
 
     # ------------------------------------------------------------------ state
-    @property
-    def armed(self) -> bool:
-        return self._armed
-
-    @armed.setter
-    def armed(self, value: bool) -> None:
-        if not value:
-            self.reset()
-        self._armed = bool(value)
-
-    def pack_voltages(self, volts) -> None:
-        """Per-pack voltages (10 Hz); the linear laws do not weight motors by their packs."""
-
     def reset(self) -> None:
         """Zero every compensator, the observer and the feed-forward filters."""
         for sec in self.pos + self.att:
