@@ -1,6 +1,6 @@
 """MAVFTP against the real processes (plant + firmware on free ports), with gcs_tools/ftp_client.py:
 the gain table the firmware stored at boot reads back as /gains.bin (also by PX4's SD-card path),
-its CRC32 is the vehicle's, "/" lists it, MAVProxy's @PARAM/param.pck is FileNotFound; a
+its CRC32 is the vehicle's, "/" lists it, MAVProxy's @PARAM/param.pck is served, logs are not; a
 re-encoded copy uploads and is installed, garbage and an unstable table are refused with the
 vehicle's STATUSTEXT and the stored table stays as it was."""
 import dataclasses
@@ -48,10 +48,8 @@ def test_root_lists_the_gain_table_with_its_size(vehicle, stored):
     assert fc.DirEntry("gains.bin", False, len(stored)) in fc.list_dir(vehicle, "/")
 
 
-def test_mavproxys_param_file_is_not_found(vehicle):
-    with pytest.raises(fc.FtpError) as e:
-        fc.read_file(vehicle, "@PARAM/param.pck")
-    assert e.value.code == Err.FILE_NOT_FOUND
+def test_the_parameter_file_is_served_and_there_are_no_logs(vehicle):
+    assert fc.read_file(vehicle, "@PARAM/param.pck")[:2] == b"\x1b\x67"        # tests/e2e/test_ftp_files.py
     with pytest.raises(fc.FtpError) as e:
         fc.list_dir(vehicle, "/fs/microsd/log")
     assert e.value.code == Err.FILE_NOT_FOUND
