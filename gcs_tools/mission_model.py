@@ -58,7 +58,9 @@ class MissionFileError(ValueError):
 class Mission:
     """Mission items as a vehicle stores them (seq 0..n-1) and the planned home, if any."""
     items: list = field(default_factory=list)
-    home: tuple[float, float, float] | None = None     # (lat deg, lon deg, alt m AMSL)
+    home: tuple[float, float, float] | None = None     # (lat deg, lon deg, alt m AMSL; NaN: unknown)
+    fence: list = field(default_factory=list)          # MISSION_ITEM_INT of MAV_MISSION_TYPE_FENCE
+    rally: list = field(default_factory=list)          # MISSION_ITEM_INT of MAV_MISSION_TYPE_RALLY
 
 
 # ---------------------------------------------------------------------------- items
@@ -102,6 +104,16 @@ def make_item(seq: int, command: int, lat_deg: float, lon_deg: float, alt_m: flo
     return M.MAVLink_mission_item_int_message(0, 0, seq, frame, command, 0, int(autocontinue),
                                               p[0], p[1], p[2], p[3], count(lat_deg), count(lon_deg),
                                               f32(float(alt_m)), M.MAV_MISSION_TYPE_MISSION)
+
+
+def make_geo_item(seq: int, mission_type: int, command: int, lat_deg: float, lon_deg: float,
+                  alt_m: float = 0.0, param1: float = 0.0, frame: int = mi.FRAME_GLOBAL_INT):
+    """One fence or rally MISSION_ITEM_INT (targets 0) as QGroundControl sends them: polygon
+    vertices and circles in MAV_FRAME_GLOBAL(_INT) with the vertex count or radius in param1,
+    rally points relative to home."""
+    return M.MAVLink_mission_item_int_message(0, 0, seq, frame, command, 0, 1, f32(float(param1)),
+                                              0.0, 0.0, 0.0, int(round(lat_deg * 1e7)),
+                                              int(round(lon_deg * 1e7)), f32(float(alt_m)), mission_type)
 
 
 def item_coordinates(item) -> tuple[float, float]:
@@ -198,7 +210,8 @@ def quantise_home(lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, 
     """A home as HOME_POSITION carries it (degE7, mm); 0 deg, 0 deg means no home."""
     if lat_deg == 0.0 and lon_deg == 0.0:
         return None
-    return (round(lat_deg * 1e7) / 1e7, round(lon_deg * 1e7) / 1e7, round(alt_m * 1000.0) / 1000.0)
+    alt = round(alt_m * 1000.0) / 1000.0 if math.isfinite(alt_m) else math.nan    # NaN: unknown
+    return (round(lat_deg * 1e7) / 1e7, round(lon_deg * 1e7) / 1e7, alt)
 
 
 def atomic_write(path, text: str) -> None:

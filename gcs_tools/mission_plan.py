@@ -2,6 +2,13 @@
 
 SimpleItems only: ComplexItems (survey, corridor scan) are refused, QGC expands those itself.
 A DO_JUMP's param1 is the target's ``doJumpId``, mapped to its seq; QGC writes NaN as null.
+
+The ``geoFence`` section (version 2: ``polygons`` [{"inclusion", "polygon": [[lat, lon], ...]}],
+``circles`` [{"inclusion", "circle": {"center": [lat, lon], "radius"}}]) and ``rallyPoints``
+(version 2: ``points`` [[lat, lon, alt above home], ...]) are read whole into the Mission's
+``fence`` and ``rally`` items as QGroundControl and MAVSDK's import_qgroundcontrol_mission make
+them, and written back. A ``plannedHomePosition`` altitude of null (QGC: home altitude not
+known) is kept as NaN: the items' relative altitudes need none, the vehicle takes its own home.
 """
 from __future__ import annotations
 
@@ -12,8 +19,8 @@ from pathlib import Path
 from quadsitl_common import mission_items as mi
 
 from .mission_model import (M, Mission, MissionFileError, atomic_write, check_coordinates, check_item_fields,
-                            check_number, item_coordinates, jump_param1, make_item, quantise_home,
-                            validate_mission)
+                            check_number, item_coordinates, jump_param1, make_geo_item, make_item,
+                            quantise_home, validate_mission)
 
 __all__ = ["plan_dict", "plan_text", "read_plan", "write_plan"]
 
@@ -54,9 +61,12 @@ def read_plan(path: Path, text: str):
         ph = mission["plannedHomePosition"]
         if not (isinstance(ph, list) and len(ph) == 3):
             raise MissionFileError(path, "mission", "plannedHomePosition", f"{ph!r} is not [lat, lon, alt]")
-        lat, lon, alt = (check_number(v, path, "mission.plannedHomePosition", n, allow_nan=False)
-                         for v, n in zip(ph, ("latitude", "longitude", "altitude")))
-        check_coordinates(lat, lon, alt, mi.FRAME_GLOBAL, path, "mission.plannedHomePosition")
+        lat, lon = (check_number(v, path, "mission.plannedHomePosition", n, allow_nan=False)
+                    for v, n in zip(ph, ("latitude", "longitude")))
+        alt = math.nan if ph[2] is None else \
+            check_number(ph[2], path, "mission.plannedHomePosition", "altitude", allow_nan=False)
+        check_coordinates(lat, lon, 0.0 if ph[2] is None else alt, mi.FRAME_GLOBAL, path,
+                          "mission.plannedHomePosition")
         home = quantise_home(lat, lon, alt)
 
     def where(i):
@@ -102,7 +112,96 @@ def read_plan(path: Path, text: str):
                                        f"{p[0]:g} is no item's doJumpId")
             p[0] = float(jump_ids[int(p[0])])
         items.append(make_item(i, command, p[4], p[5], p[6], p[:4], frame, auto))
-    return Mission(items, home), where
+    return Mission(items, home, _read_fence(doc, path), _read_rally(doc, path)), where
+
+
+def _latlon(v, path, where) -> tuple[float, float]:
+    if not (isinstance(v, list) and len(v) >= 2):
+        raise MissionFileError(path, where, None, f"{v!r} is not [lat, lon]")
+    lat, lon = (check_number(x, path, where, n, allow_nan=False) for x, n in zip(v, ("latitude", "longitude")))
+    check_coordinates(lat, lon, 0.0, mi.FRAME_GLOBAL, path, where)
+    return lat, lon
+
+
+def _inclusion(obj, path, where) -> bool:
+    inc = obj.get("inclusion", True)              # MAVSDK: a missing flag is an inclusion zone
+    if not isinstance(inc, bool):
+        raise MissionFileError(path, where, "inclusion", f"{inc!r} is not true/false")
+    return inc
+
+
+def _read_fence(doc: dict, path) -> list:
+    """The geoFence section as MAV_MISSION_TYPE_FENCE items: polygons first, then circles."""
+    fence = doc.get("geoFence")
+    if fence is None:
+        return []
+    if not isinstance(fence, dict):
+        raise MissionFileError(path, "geoFence", None, "not an object")
+    items = []
+    for i, poly in enumerate(fence.get("polygons") or []):
+        w = f"geoFence.polygons[{i}]"
+        if not isinstance(poly, dict) or not isinstance(poly.get("polygon"), list):
+            raise MissionFileError(path, w, "polygon", "missing or not a list of [lat, lon]")
+        points = [_latlon(v, path, f"{w}.polygon[{k}]") for k, v in enumerate(poly["polygon"])]
+        if len(points) < 3:
+            raise MissionFileError(path, w, "polygon", f"{len(points)} vertices, 3 or more needed")
+        cmd = M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION if _inclusion(poly, path, w) else \
+            M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+        items += [make_geo_item(len(items) + k, M.MAV_MISSION_TYPE_FENCE, cmd, lat, lon, 0.0, len(points),
+                                mi.FRAME_GLOBAL) for k, (lat, lon) in enumerate(points)]
+    for i, circ in enumerate(fence.get("circles") or []):
+        w = f"geoFence.circles[{i}]"
+        c = circ.get("circle") if isinstance(circ, dict) else None
+        if not isinstance(c, dict):
+            raise MissionFileError(path, w, "circle", "missing or not an object")
+        lat, lon = _latlon(c.get("center"), path, f"{w}.circle.center")
+        radius = check_number(c.get("radius"), path, f"{w}.circle", "radius", allow_nan=False)
+        if radius <= 0.0:
+            raise MissionFileError(path, f"{w}.circle", "radius", f"{radius:g} m is not > 0")
+        cmd = M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION if _inclusion(circ, path, w) else \
+            M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
+        items.append(make_geo_item(len(items), M.MAV_MISSION_TYPE_FENCE, cmd, lat, lon, 0.0, radius,
+                                   mi.FRAME_GLOBAL))
+    return items
+
+
+def _read_rally(doc: dict, path) -> list:
+    """The rallyPoints section as MAV_MISSION_TYPE_RALLY items (altitude relative to home)."""
+    rally = doc.get("rallyPoints")
+    if rally is None:
+        return []
+    if not isinstance(rally, dict) or not isinstance(rally.get("points", []), list):
+        raise MissionFileError(path, "rallyPoints", "points", "not a list of [lat, lon, alt]")
+    items = []
+    for i, pt in enumerate(rally.get("points", [])):
+        w = f"rallyPoints.points[{i}]"
+        lat, lon = _latlon(pt, path, w)
+        alt = check_number(pt[2], path, w, "altitude", allow_nan=False) if len(pt) > 2 else 0.0
+        items.append(make_geo_item(i, M.MAV_MISSION_TYPE_RALLY, M.MAV_CMD_NAV_RALLY_POINT, lat, lon, alt,
+                                   frame=mi.FRAME_GLOBAL_RELATIVE_ALT))
+    return items
+
+
+def fence_dict(items) -> dict:
+    """MAV_MISSION_TYPE_FENCE items as a .plan geoFence section."""
+    polygons, circles, i = [], [], 0
+    while i < len(items):
+        it = items[i]
+        inclusion = it.command in (M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION)
+        if it.command in (M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION):
+            n = max(1, int(it.param1))
+            polygons.append({"inclusion": inclusion, "polygon": [[v.x / 1e7, v.y / 1e7] for v in items[i:i + n]],
+                             "version": 1})
+            i += n
+        else:
+            circles.append({"circle": {"center": [it.x / 1e7, it.y / 1e7], "radius": _json_number(it.param1)},
+                            "inclusion": inclusion, "version": 1})
+            i += 1
+    return {"circles": circles, "polygons": polygons, "version": 2}
+
+
+def rally_dict(items) -> dict:
+    return {"points": [[it.x / 1e7, it.y / 1e7, _json_number(it.z)] for it in items], "version": 2}
 
 
 def _json_number(v: float):
@@ -127,13 +226,13 @@ def plan_dict(mission: Mission, *, hover_speed_m_s: float = HOVER_SPEED_M_S,
         params += [_json_number(x), _json_number(y), _json_number(it.z)]
         items.append({"autoContinue": bool(it.autocontinue), "command": it.command, "doJumpId": it.seq + 1,
                       "frame": mi.TO_FLOAT_FRAME.get(it.frame, it.frame), "params": params, "type": "SimpleItem"})
-    home = list(mission.home) if mission.home is not None else [0, 0, 0]
-    return {"fileType": "Plan", "geoFence": {"circles": [], "polygons": [], "version": 2},
+    home = [_json_number(v) for v in mission.home] if mission.home is not None else [0, 0, 0]
+    return {"fileType": "Plan", "geoFence": fence_dict(mission.fence),
             "groundStation": "QGroundControl",
             "mission": {"cruiseSpeed": cruise_speed_m_s, "firmwareType": M.MAV_AUTOPILOT_PX4,
                         "globalPlanAltitudeMode": 1, "hoverSpeed": hover_speed_m_s, "items": items,
                         "plannedHomePosition": home, "vehicleType": M.MAV_TYPE_QUADROTOR, "version": 2},
-            "rallyPoints": {"points": [], "version": 2}, "version": 1}
+            "rallyPoints": rally_dict(mission.rally), "version": 1}
 
 
 def plan_text(mission: Mission, *, hover_speed_m_s: float = HOVER_SPEED_M_S,
