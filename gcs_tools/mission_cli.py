@@ -129,7 +129,9 @@ def run_upload(args) -> int:
     try:
         with _connect(args) as link:
             warnings = mc.upload(link, mission, progress=bar)
-            print(f"uploaded {len(mission.items)} items from {args.file} to system {link.target_system}")
+            geo = "".join(f", {len(v)} {w}" for v, w in ((mission.fence, "fence items"),
+                                                        (mission.rally, "rally points")) if v)
+            print(f"uploaded {len(mission.items)} items{geo} from {args.file} to system {link.target_system}")
             for text in warnings:               # stored, but e.g. PX4 would not fly it; say why
                 print(f"quadsitl mission upload: vehicle: {text}", file=sys.stderr)
     except (LinkError, MissionFileError) as exc:
@@ -145,7 +147,7 @@ def run_download(args) -> int:
     bar = ProgressBar("download")
     try:
         with _connect(args) as link:
-            mission = mc.download(link, progress=bar)
+            mission = mc.download(link, progress=bar, geo=fmt == "plan")     # a .plan holds all three
             sysid = link.target_system
     except LinkError as exc:
         bar.abandon()
@@ -160,7 +162,8 @@ def run_download(args) -> int:
     except (OSError, MissionFileError) as exc:
         return _fail("download", f"cannot write {args.file}: {exc}")
     home = "no home" if mission.home is None else "home %.7f %.7f %.2f m" % mission.home
-    print(f"downloaded {len(mission.items)} items from system {sysid} to {'stdout' if to_stdout else args.file} "
+    geo = "".join(f", {len(v)} {w}" for v, w in ((mission.fence, "fence items"), (mission.rally, "rally points")) if v)
+    print(f"downloaded {len(mission.items)} items{geo} from system {sysid} to {'stdout' if to_stdout else args.file} "
           f"({fmt}, {home})", file=sys.stderr if to_stdout else sys.stdout)
     return 0
 

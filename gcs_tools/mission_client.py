@@ -62,25 +62,25 @@ def mission_result_name(code: int) -> str:
 class _Session:
     """One transfer: who we talk to, and what the vehicle said on the side (STATUSTEXT, home)."""
 
-    def __init__(self, link, what: str, verb: str):
+    def __init__(self, link, what: str, verb: str, mission_type: int = M.MAV_MISSION_TYPE_MISSION):
         if link.is_log:
             raise MissionTransferError(f"cannot {verb} over a .tlog (a recording); give a live --master")
         if not link.target_system:
             link.wait_heartbeat()
-        self.link, self.what = link, what
+        self.link, self.what, self.mission_type = link, what, mission_type
         self.ts, self.tc = link.target_system, link.target_component
         self.warnings: list[str] = []
         self.home_msg = link.last.get("HOME_POSITION")
         self.vehicle_ms = None          # the vehicle's clock (time_boot_ms), when it sends one
 
     def for_us(self, msg) -> bool:
-        """Addressed to this ground station (or broadcast) and about missions, not fence/rally."""
+        """Addressed to this ground station (or broadcast) and about this transfer's mission type."""
         mav = self.link.mav
         if getattr(msg, "target_system", 0) not in (0, mav.srcSystem):
             return False
         if getattr(msg, "target_component", 0) not in (0, mav.srcComponent):
             return False
-        return getattr(msg, "mission_type", M.MAV_MISSION_TYPE_MISSION) == M.MAV_MISSION_TYPE_MISSION
+        return getattr(msg, "mission_type", M.MAV_MISSION_TYPE_MISSION) == self.mission_type
 
     def note_clock(self, msg) -> None:
         ms = getattr(msg, "time_boot_ms", None)
@@ -167,12 +167,17 @@ class _Window:
         return vehicle_ms - self.start_ms >= self.vehicle_ms and time.monotonic() >= self.vehicle_from
 
 
-def _addressed(item, ts: int, tc: int, current: int):
-    """A copy of ``item`` addressed to the vehicle (the _INT frame, mission_type 0)."""
+def _addressed(item, ts: int, tc: int, current: int, mission_type: int = M.MAV_MISSION_TYPE_MISSION):
+    """A copy of ``item`` addressed to the vehicle (the _INT frame for a mission item; fence
+    and rally items keep theirs, as QGC and MAVSDK send MAV_FRAME_GLOBAL)."""
+    frame = TO_INT_FRAME.get(item.frame, item.frame) if mission_type == M.MAV_MISSION_TYPE_MISSION else item.frame
     return M.MAVLink_mission_item_int_message(
-        ts, tc, item.seq, TO_INT_FRAME.get(item.frame, item.frame), item.command, current,
+        ts, tc, item.seq, frame, item.command, current,
         item.autocontinue, item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z,
-        M.MAV_MISSION_TYPE_MISSION)
+        mission_type)
+
+
+GEO_TYPES = ((M.MAV_MISSION_TYPE_FENCE, "fence", "fence"), (M.MAV_MISSION_TYPE_RALLY, "rally", "rally points"))
 
 
 def upload(link, mission: Mission, progress=None) -> list[str]:
@@ -191,9 +196,19 @@ def upload(link, mission: Mission, progress=None) -> list[str]:
         (...)``) or stopped answering; its previous mission stays in force.
     """
     validate_mission(mission)
-    s = _Session(link, "mission", "upload a mission")
+    warnings = _upload_type(link, mission.items, M.MAV_MISSION_TYPE_MISSION, "mission", progress)
+    # the fence and rally points the file has (a .plan's sections), each its own transfer, after
+    # the mission as QGroundControl uploads a plan; an empty section leaves the vehicle's as it is
+    for kind, attr, what in GEO_TYPES:
+        if getattr(mission, attr, None):
+            warnings += _upload_type(link, getattr(mission, attr), kind, what, None)
+    return warnings
+
+
+def _upload_type(link, items, mission_type: int, what: str, progress) -> list[str]:
+    s = _Session(link, what, f"upload a {what}", mission_type)
     # QGC marks the first item current (PlanManager::writeMissionItems)
-    wire = [_addressed(it, s.ts, s.tc, int(it.seq == 0)) for it in mission.items]
+    wire = [_addressed(it, s.ts, s.tc, int(it.seq == 0), mission_type) for it in items]
     for attempt in range(UPLOAD_ATTEMPTS):
         code, last = _upload_pass(s, wire, progress)
         if code == M.MAV_MISSION_ACCEPTED:
@@ -205,7 +220,7 @@ def upload(link, mission: Mission, progress=None) -> list[str]:
         # MAV_MISSION_ERROR is the vehicle giving up (its own retries ran out on a lossy link, or
         # it was busy): start over, as a client on a lossy link must. Any other code is a verdict.
         if code != M.MAV_MISSION_ERROR or attempt == UPLOAD_ATTEMPTS - 1:
-            raise s.refused(code, mission.items[last] if last is not None else None)
+            raise s.refused(code, items[last] if last is not None else None)
         s.warnings.clear()
 
 
@@ -215,7 +230,7 @@ def _upload_pass(s: _Session, wire, progress) -> tuple[int, int | None]:
     sent: set[int] = set()
     last = None                              # the item last sent
     silent = 0                               # resends since the vehicle last asked for something
-    link.mav.mission_count_send(s.ts, s.tc, n, M.MAV_MISSION_TYPE_MISSION)
+    link.mav.mission_count_send(s.ts, s.tc, n, s.mission_type)
     window = _Window()
     while True:
         msg = s.recv(["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"], window)
@@ -227,7 +242,7 @@ def _upload_pass(s: _Session, wire, progress) -> tuple[int, int | None]:
                 raise MissionTransferError(f"upload to system {s.ts} stopped: no answer to {at} after "
                                            f"{MAX_RETRIES + 1} sends {RETRY_S:g} s apart")
             if last is None:
-                link.mav.mission_count_send(s.ts, s.tc, n, M.MAV_MISSION_TYPE_MISSION)
+                link.mav.mission_count_send(s.ts, s.tc, n, s.mission_type)
             else:
                 link.mav.send(wire[last])
             continue
@@ -253,6 +268,11 @@ def _upload_pass(s: _Session, wire, progress) -> tuple[int, int | None]:
 
 def _plain(msg):
     """A downloaded MISSION_ITEM_INT (or float MISSION_ITEM) in the form read_mission gives."""
+    kind = getattr(msg, "mission_type", M.MAV_MISSION_TYPE_MISSION)
+    if kind != M.MAV_MISSION_TYPE_MISSION:        # fence, rally: as sent, frame and all
+        return M.MAVLink_mission_item_int_message(
+            0, 0, msg.seq, msg.frame, msg.command, 0, msg.autocontinue, msg.param1, msg.param2,
+            msg.param3, msg.param4, msg.x, msg.y, msg.z, kind)
     if msg.get_type() == "MISSION_ITEM":
         return make_item(msg.seq, msg.command, msg.x, msg.y, msg.z,
                          (msg.param1, msg.param2, msg.param3, msg.param4), msg.frame, msg.autocontinue)
@@ -261,8 +281,9 @@ def _plain(msg):
         msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z, M.MAV_MISSION_TYPE_MISSION)
 
 
-def download(link, progress=None) -> Mission:
-    """The vehicle's mission, with its home from HOME_POSITION (None if it sends none).
+def download(link, progress=None, geo: bool = False) -> Mission:
+    """The vehicle's mission, with its home from HOME_POSITION (None if it sends none);
+    ``geo``: its fence and rally points too (for a .plan).
 
     From a .tlog: the last mission the log shows complete (see :func:`mission_from_log`).
     """
@@ -271,10 +292,18 @@ def download(link, progress=None) -> Mission:
         if progress:
             progress(len(mission.items), len(mission.items))
         return mission
-    s = _Session(link, "mission download", "download a mission")
+    mission = _download_type(link, progress, M.MAV_MISSION_TYPE_MISSION, "mission download")
+    if geo:
+        for kind, attr, what in GEO_TYPES:
+            setattr(mission, attr, _download_type(link, None, kind, f"{what} download").items)
+    return mission
+
+
+def _download_type(link, progress, mission_type: int, what: str) -> Mission:
+    s = _Session(link, what, f"download a {what.split()[0]}", mission_type)
     mav = link.mav
     def request_list():
-        mav.mission_request_list_send(s.ts, s.tc, M.MAV_MISSION_TYPE_MISSION)
+        mav.mission_request_list_send(s.ts, s.tc, mission_type)
 
     count = s.exchange(lambda attempt: request_list(),
                        lambda m: m.count if m.get_type() == "MISSION_COUNT" else None,
@@ -285,7 +314,7 @@ def download(link, progress=None) -> Mission:
         # 5 s), which lockstep at --speed max passes in well under our RETRY_S: open it again
         if attempt:
             request_list()
-        mav.mission_request_int_send(s.ts, s.tc, seq, M.MAV_MISSION_TYPE_MISSION)
+        mav.mission_request_int_send(s.ts, s.tc, seq, mission_type)
 
     def item_or_change(m, seq):
         if m.get_type() == "MISSION_COUNT":
@@ -303,7 +332,9 @@ def download(link, progress=None) -> Mission:
         items.append(_plain(msg))
         if progress:
             progress(seq + 1, count)
-    mav.mission_ack_send(s.ts, s.tc, M.MAV_MISSION_ACCEPTED, M.MAV_MISSION_TYPE_MISSION)
+    mav.mission_ack_send(s.ts, s.tc, M.MAV_MISSION_ACCEPTED, mission_type)
+    if mission_type != M.MAV_MISSION_TYPE_MISSION:
+        return Mission(items)
     if count == 0 and progress:
         progress(0, 0)
     if s.home_msg is None:            # PX4 sends HOME_POSITION on change; ask for it once
