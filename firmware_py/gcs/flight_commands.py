@@ -66,9 +66,9 @@ class FlightCommands:
             return _denied("Orbit denied: centre not a number")
         if not (math.isnan(lat) or abs(lat) <= 90.0) or not (math.isnan(lon) or abs(lon) <= 180.0):
             return _denied(f"Orbit denied: centre {lat:g}, {lon:g} not a position")
-        alt, why = self._amsl(alt, c.frame, "Orbit")
-        if why:
-            return _denied(why)
+        # PX4 reads the altitude as AMSL whatever the global frame (FlightTaskOrbit: alt0 - param7),
+        # and MAVSDK's do_orbit relies on it: its absolute altitude rides in COMMAND_INT's default
+        # frame, GLOBAL_RELATIVE_ALT
         if c.frame is None and lat == 0.0 and lon == 0.0:
             lat = lon = math.nan                # COMMAND_LONG 0, 0: "not set" (a GCS that sends zeros)
         return self.commander.orbit(radius, velocity, yaw_b, lat, lon, alt)

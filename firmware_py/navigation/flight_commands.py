@@ -111,8 +111,7 @@ def orbit(c, radius_m: float, velocity_m_s: float, yaw_behaviour: float,
     est = c.est
     if not c.flying:
         return denied("Orbit denied: take off first")
-    if c.nav in (NavState.TAKEOFF, NavState.LAND, NavState.RTL):
-        return denied(f"Orbit denied: not in {c.nav.name}")
+    # PX4 switches to Orbit from any flying mode (a take-off, a landing or a return included)
     if est is None or est.origin is None:
         return CommandResult(Outcome.TEMPORARILY_REJECTED, "Orbit denied: no global position")
     prev = c._circle if isinstance(c._circle, Orbit) and c.nav is NavState.ORBIT else None
@@ -163,8 +162,6 @@ def change_altitude(c, alt_amsl_m: float) -> CommandResult:
         return denied("Change altitude denied: not flying")
     if est is None or est.origin is None:
         return CommandResult(Outcome.TEMPORARILY_REJECTED, "Change altitude denied: no global position")
-    if c.nav in (NavState.TAKEOFF, NavState.LAND, NavState.RTL):
-        return denied(f"Change altitude denied: not in {c.nav.name}")
     if not finite(alt_amsl_m):
         return denied("Change altitude denied: altitude not set")
     n, e, _ = c.ref.stop_point() if c.nav is not NavState.LOITER else c.ref.target_ned
