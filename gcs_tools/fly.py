@@ -240,11 +240,7 @@ def run_fly(args) -> int:
     workdir = Path(opts.workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     tlog = Path(args.tlog) if args.tlog else workdir / "flight.tlog"
-    if args.in_process:
-        from .inprocess_fleet import InProcessFleet
-        fleet = InProcessFleet(opts, echo=args.verbose)
-    else:
-        fleet = Fleet(opts, echo=args.verbose)
+    fleet = open_fleet(opts, in_process=args.in_process, echo=args.verbose)
     def on_signal(*_):
         raise KeyboardInterrupt
     old = signal.signal(signal.SIGTERM, on_signal)
@@ -279,11 +275,7 @@ def run_fly(args) -> int:
         error = "interrupted"
         code = 130
     finally:
-        if rec is not None:
-            rec.stop()
-        if link is not None:
-            link.close()
-        fleet.stop()
+        close_flight(rec, link, fleet)
         signal.signal(signal.SIGTERM, old)
     flew = pilot is not None and pilot.was_armed
     if rec is not None and flew and not args.no_report and code in (0, 1):
@@ -291,6 +283,23 @@ def run_fly(args) -> int:
     if error:
         err(error)                  # the last line a CI log shows is the reason
     return code
+
+
+def open_fleet(opts, *, in_process: bool, echo: bool, fleet_class=Fleet) -> Fleet:
+    """The vehicles of one flight: processes (``fleet_class``) or ``--in-process``."""
+    if in_process:
+        from .inprocess_fleet import InProcessFleet
+        return InProcessFleet(opts, echo=echo)
+    return fleet_class(opts, echo=echo)
+
+
+def close_flight(rec, link, fleet) -> None:
+    """Stop the recorder and the link (either may not have started), then the vehicles."""
+    if rec is not None:
+        rec.stop()
+    if link is not None:
+        link.close()
+    fleet.stop()
 
 
 def write_report(tlog: Path, out_dir: Path, say, err) -> None:

@@ -10,7 +10,8 @@ import sys
 from pathlib import Path
 
 from ..link import Link, LinkError
-from ..sitl import Fleet, SitlError
+from ..fly import close_flight, open_fleet
+from ..sitl import SitlError
 from ..sitl_cli import fleet_options
 from . import scenario as scn
 from .runner import FlightFailed, grow_buffer, watch, store_mission
@@ -40,11 +41,7 @@ def run_fly_scenario(args) -> int:
     workdir = Path(opts.workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     tlog = Path(args.tlog) if args.tlog else workdir / "flight.tlog"
-    if args.in_process:
-        from ..inprocess_fleet import InProcessFleet
-        fleet = InProcessFleet(opts, echo=args.verbose)
-    else:
-        fleet = Fleet(opts, echo=args.verbose)
+    fleet = open_fleet(opts, in_process=args.in_process, echo=args.verbose)
     rec = link = None
     error = ""
     try:
@@ -69,11 +66,7 @@ def run_fly_scenario(args) -> int:
         err("interrupted")
         return 130
     finally:
-        if rec is not None:
-            rec.stop()
-        if link is not None:
-            link.close()
-        fleet.stop()
+        close_flight(rec, link, fleet)
     if rec is not None and tlog.exists() and not args.no_report:
         from ..fly import write_report
         write_report(tlog, workdir / "report", say, err)

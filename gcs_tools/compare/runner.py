@@ -25,7 +25,7 @@ from pathlib import Path
 
 from quadsitl_common.controllers import controller_settings
 
-from ..fly import CRASH_TILT_DEG
+from ..fly import CRASH_TILT_DEG, close_flight, open_fleet
 from ..link import Link, LinkError, M
 from ..sitl import Fleet, FleetOptions, SitlError, free_udp_port
 from .scenario import Scenario
@@ -115,11 +115,8 @@ def fly(spec: FlightSpec, cpu: int = 0, instance: int = 0, *, echo: bool = False
     workdir.mkdir(parents=True, exist_ok=True)
     spec.out_dir.mkdir(parents=True, exist_ok=True)
     opts = fleet_options(spec, workdir, instance)
-    if spec.in_process:
-        from ..inprocess_fleet import InProcessFleet
-        fleet: Fleet = InProcessFleet(opts, echo=echo)
-    else:
-        fleet = _SlotFleet(opts, echo=echo)
+    fleet = open_fleet(opts, in_process=spec.in_process, echo=echo, fleet_class=_SlotFleet)
+    if not spec.in_process:
         fleet.cpu = cpu
     out = FlightOutcome(spec, None)
     link = rec = None
@@ -140,11 +137,7 @@ def fly(spec: FlightSpec, cpu: int = 0, instance: int = 0, *, echo: bool = False
         out.error = _one_line(exc)
         out.tlog = spec.tlog if spec.tlog.exists() else None
     finally:
-        if rec is not None:
-            rec.stop()
-        if link is not None:
-            link.close()
-        fleet.stop()
+        close_flight(rec, link, fleet)
     out.wall_s = time.monotonic() - wall0
     return out
 
