@@ -163,11 +163,13 @@ class Firmware:
         from .gcs.services import GcsServices
         # MAVFTP files (gcs/ftp.py): the gain table as /gains.bin, replaced only if boot's checks pass
         from .storage.gain_file import GainTableFile
+        from .gcs.ftp_vehicle_files import vehicle_files     # @PARAM/param.pck, the pixhawk's /dataman
         gain_file = GainTableFile(eeprom, validate=lambda entries: boot.validate_gain_table(entries, model, loop_hz),
                                   is_armed=lambda: commander.armed, on_installed=gains.replace_all)
         signing = boot.load_signing(eeprom, opts.signing_key, opts.signing_timestamp, say)
         vehicle.services = GcsServices(links, system_id=sysid, params=params, commander=commander,
-                                       view=vehicle, clock=hal.clock, missions=missions, files=[gain_file],
+                                       view=vehicle, clock=hal.clock, missions=missions,
+                                       files=[gain_file, *vehicle_files(params, dataman)],
                                        signing=signing)
         if missions.load_problem:
             vehicle.notify("warning", missions.load_problem)

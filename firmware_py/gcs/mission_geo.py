@@ -76,8 +76,8 @@ def hand_over(navigator, mission_type: int, items) -> None:
         if failsafes is not None:
             failsafes.fence = gf.Geofence.from_items(items)
     elif mission_type == RALLY:
-        # PX4 RTL reads the rally points; the commander's RTL room (``rtl_room`` once public)
-        rtl = getattr(navigator, "rtl_room", None) or getattr(navigator, "_rtl", None)
+        # PX4 RTL reads the rally points; the commander's RTL room
+        rtl = getattr(navigator, "rtl_room", None)
         if rtl is not None:
             rtl.rally = gf.rally_from_items(items)
 

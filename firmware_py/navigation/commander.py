@@ -65,6 +65,7 @@ class Commander:
         self.camera = Camera()
         self.failsafes = FailsafeMonitor()
         self._rtl, self._land = ReturnToLaunch(), Landing()
+        self.rtl_room = self._rtl           # the GCS mission service hands it the rally points
         self._circle: Circle | Orbit | None = None     # ORBIT's circle: the seed's or DO_ORBIT's
         self.home_set = False                     # DO_SET_HOME gave home: arming keeps it (PX4 manual_home)
         self.mission.set_state(MS_NOT_STARTED, in_mission=False)
@@ -181,7 +182,7 @@ class Commander:
     def mission_infeasible(self) -> str | None:
         """Why the stored mission must not be flown, or None (feasibility.py)."""
         return mission_infeasible(self.mission.items, self.est, self.home_ned, self.ref.tracker.pre_pos,
-                                  self.params, self.flying)
+                                  self.params, self.flying, self.failsafes.fence)
 
     def _mission_refusal(self, no_mission: str) -> str | None:
         return no_mission if not self.mission.items else self.mission_infeasible()
@@ -366,8 +367,8 @@ class Commander:
 
     def _rtl_step(self, est: StateEstimate) -> None:
         if self._rtl.step(est, self.ref, self.home_ned, self.params.get("NAV_ACC_RAD")):
-            self.start_landing(self.home_ned[:2])
-            self.notify(6, "RTL: landing at home")
+            self.start_landing(self._rtl.dest_ne or self.home_ned[:2])   # home or the rally point
+            self.notify(6, f"RTL: landing at {self._rtl.destination}")
 
     def _act(self, failsafe: Failsafe) -> None:
         """Do what the failsafe monitor decided (hold, return, land or only warn) and say so."""

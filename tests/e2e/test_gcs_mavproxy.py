@@ -142,8 +142,8 @@ def test_mavproxy_loads_mission_sets_param_changes_mode_and_arms(tmp_path):
         api.wait_heartbeat(timeout_s=30)
         assert api.read_param("MPC_XY_VEL_MAX").param_value == pytest.approx(4.0)
 
-        # MAVFTP is NAKed, so MAVProxy falls back to PARAM_REQUEST_LIST at once
-        mp.expect("parameters", timeout_s=30)        # "Received N parameters"
+        # MAVProxy downloads the parameters by MAVFTP (@PARAM/param.pck)
+        mp.expect(f"parameters to {tmp_path}/mav_{api.target}_1.parm", timeout_s=30)   # the download for this vehicle (the first is for target 0)
 
         mp.send(f"wp load {wpl}")
         mp.expect("Loaded 4 waypoint", timeout_s=10)

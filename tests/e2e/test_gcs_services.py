@@ -87,7 +87,7 @@ def test_preflight_storage_writes_reads_back_and_resets(vehicle):
 
 
 def test_mavftp_open_is_nakked_file_not_found(vehicle):
-    data = b"@PARAM/param.pck?withdefaults=1"
+    data = b"/fs/microsd/log/2026-01-01/00_00_00.ulg"        # no logs: @PARAM/param.pck is served now
     payload = FTP_HEADER.pack(7, 0, 4, len(data), 0, 0, 0, 0) + data        # OpenFileRO, as MAVProxy
     vehicle.conn.mav.file_transfer_protocol_send(0, vehicle.target, 1, list(payload + bytes(251 - len(payload))))
     r = vehicle.wait(lambda m: True, "FILE_TRANSFER_PROTOCOL", 10, "FTP reply")

@@ -7,6 +7,7 @@ import math
 from quadsitl_common.mavlink_udp import mavlink
 
 from .. import px4_modes
+from ..mission_geo import fence_status
 from .sources import StreamSources
 
 M = mavlink
@@ -56,14 +57,15 @@ def heartbeat(src: StreamSources, mav, now: int) -> list:
 def geofence_bits(src: StreamSources) -> tuple[int, int]:
     """(present and enabled, healthy) MAV_SYS_STATUS_GEOFENCE bits, as PX4's health report gives
     them: present and enabled when GF_ACTION acts and a fence exists (GF_MAX_HOR_DIST or
-    GF_MAX_VER_DIST > 0); healthy unless the vehicle is outside it. (A health bit is set for what
+    GF_MAX_VER_DIST > 0, or uploaded zones); healthy unless the vehicle is outside it. (A health bit is set for what
     is not present too, as PX4 sets it for every component without an error: MAVProxy's fence
     module says "fence breach" on a clear health bit whatever the present bit says.)"""
     p = src.params.get
     gh, gv = p("GF_MAX_HOR_DIST"), p("GF_MAX_VER_DIST")
-    present = GEOFENCE_BIT if int(p("GF_ACTION")) != 0 and (gh > 0.0 or gv > 0.0) else 0
     c, est = src.commander, src.view.estimate
-    breached = bool(c.failsafe and "geofence" in c.failsafe)
+    loaded, outside = fence_status(c)                  # an uploaded fence (MISSION_TYPE_FENCE)
+    present = GEOFENCE_BIT if int(p("GF_ACTION")) != 0 and (gh > 0.0 or gv > 0.0 or loaded) else 0
+    breached = bool(c.failsafe and "geofence" in c.failsafe) or outside
     if present and est is not None and c.home_ned is not None and c.armed:
         (hn, he, hd), (n, e, d) = c.home_ned, est.pos_ned_m
         breached = breached or (gh > 0.0 and math.hypot(n - hn, e - he) > gh) or (gv > 0.0 and hd - d > gv)

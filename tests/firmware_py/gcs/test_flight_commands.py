@@ -121,3 +121,17 @@ def test_a_fence_with_an_action_is_present_enabled_healthy_until_breached(b):
     assert not sys_status(b).onboard_control_sensors_health & GF
     b.params.set("GF_ACTION", 0)                                           # no action: no fence
     assert not sys_status(b).onboard_control_sensors_present & GF
+
+
+def test_an_uploaded_fence_is_present_and_its_breach_clears_the_health_bit(b):
+    class Fence:
+        loaded = True
+
+    class Failsafes:
+        fence, fence_breach = Fence(), None
+
+    b.commander.failsafes = Failsafes()
+    s = sys_status(b)
+    assert s.onboard_control_sensors_present & GF and s.onboard_control_sensors_health & GF
+    b.commander.failsafes.fence_breach = "inside the exclusion circle of fence item 0"
+    assert not sys_status(b).onboard_control_sensors_health & GF

@@ -154,3 +154,22 @@ def test_rtl_flies_to_the_rally_point_at_the_return_altitude():
     rtl.step(est_at(80.0, 0.0, -15.0), ref, (0.0, 0.0, 0.0), 2.0)
     assert ref.target_ned == pytest.approx((100.0, 0.0, -15.0), abs=1e-6)
     assert rtl.step(est_at(100.0, 0.5, -15.0), ref, (0.0, 0.0, 0.0), 2.0) is False   # pre-ref not there yet
+
+
+def test_the_commander_refuses_to_start_a_mission_through_an_uploaded_exclusion_zone():
+    cmd, sim = airborne(5.0)
+    cmd.failsafes.fence = gf.Geofence.from_items([circle(0, CIRC_EX, 3.0, (40.0, 20.0))])
+    cmd.load_mission([item(0, WP, *ll(40.0, 0.0), z=5.0), item(1, WP, *ll(40.0, 40.0), z=5.0)])
+    assert "geofence violation, the leg to item 1 crosses the exclusion circle" in cmd.mission_infeasible()
+    assert cmd.mission_start().outcome.name == "DENIED"
+
+
+def test_the_commander_returns_to_the_rally_point_and_lands_there_not_at_home():
+    cmd, sim = airborne(5.0, RTL_RETURN_ALT=8.0)
+    cmd.rtl_room.rally = (rally(0, 60.0, 0.0),)
+    cmd.reposition(*ll(50.0, 0.0), ORIGIN[2] + 5.0, math.nan)
+    assert sim.run(60, until=lambda: abs(sim.pos[0] - 50.0) < 0.5)
+    cmd.rtl()
+    assert sim.run(120, until=lambda: not cmd.armed)
+    assert any("RTL: landing at rally point 0" in t for t in sim.texts)
+    assert sim.pos[0] == pytest.approx(60.0, abs=1.0) and abs(sim.pos[1]) < 1.0
