@@ -19,11 +19,12 @@ from quadsitl_common import mission_items as mi
 
 from .file_limits import MISSION_FILE_MAX_BYTES, read_bytes_limited
 
-from .mission_model import Mission, MissionFileError, check_coordinates, check_number, make_item, validate_mission
+from .mission_model import (Mission, MissionFileError, check_coordinates, check_number, command_name, make_item,
+                            validate_mission)
 from .mission_plan import read_plan
 from .mission_wpl import read_wpl
 
-__all__ = ["detect_format", "read_mission", "where_in_file"]
+__all__ = ["check_flown", "detect_format", "read_mission", "where_in_file"]
 
 
 def detect_format(text: str) -> str:
@@ -77,7 +78,31 @@ def read_mission(path, *, alt_m: float | None = None) -> Mission:
     else:
         mission, where = _read_polyline(path, alt_m)
     validate_mission(mission, path, where)
+    check_flown(mission, path, where)
     return mission
+
+
+def check_flown(mission: Mission, source="mission", where=None) -> None:
+    """Refuse, in one error, every item whose command the firmware does not fly.
+
+    Files written for ArduPilot (Mission Planner's WPL) mix commands flown here with ones that
+    are not (DO_SET_RELAY, CONDITION_DELAY, NAV_SPLINE_WAYPOINT...). The vehicle would refuse
+    the first of them mid-upload with MAV_MISSION_UNSUPPORTED; naming them all before anything
+    is sent lets the user fix the file in one pass. The list is the navigator's own table.
+    """
+    from firmware_py.navigation.mission_commands import COMMANDS   # what the navigator flies
+    where = where or (lambda i: f"item {i}")
+    bad = [(i, it.command) for i, it in enumerate(mission.items) if it.command not in COMMANDS]
+    if not bad:
+        return
+    listed = "; ".join(f"{_place(where(i))}: {cmd} ({command_name(cmd)})" for i, cmd in bad)
+    n = len(bad)
+    raise MissionFileError(source, None, "command", f"{n} item{'s' if n > 1 else ''} with a command "
+                           f"this firmware does not fly: {listed}")
+
+
+def _place(w) -> str:
+    return f"line {w}" if isinstance(w, int) else str(w)
 
 
 def _read_polyline(path: Path, alt_m: float | None):
