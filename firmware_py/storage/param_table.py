@@ -164,8 +164,22 @@ TABLE: tuple[Param, ...] = (
     _r("PIDO_P", 96, 10.53, 1e-4, 1e3, "rad/s", "Simulation-tuned PID: realisability pole (seed 000 eq. 5.56)"),
     _r("VEH_DRAG", 97, 0.10, 0.0, 10.0, "N s/m", "Linear drag of the airframe: the controllers feed the drag "
        "at the reference velocity forward"),
+    # Manual control (MANUAL_CONTROL from a joystick; PX4 names, defaults and numbering):
+    # sticks -> setpoints in POSCTL / ALTCTL, arming by stick, the RC-loss failsafe (navigation/manual.py)
+    _r("COM_RC_LOSS_T", 98, 0.5, 0.0, 35.0, "s", "Manual control loss time before the RC-loss failsafe"),
+    _i("NAV_RCL_ACT", 99, 2, 0, 3, "", "Manual control (RC) loss action: 0 off, 1 hold, 2 return, 3 land"),
+    _i("COM_RCL_EXCEPT", 100, 0, 0, 7, "", "RC loss ignored in (bits): 1 mission, 2 hold and take-off, 4 offboard"),
+    _i("COM_RC_ARM_HYST", 101, 1000, 100, 1500, "ms", "Arm/disarm stick gesture held this long"),
+    _i("COM_RC_IN_MODE", 102, 3, 0, 4, "", "Manual input: 0 RC only, 1 joystick only, 2 either, 3 either "
+       "(first kept), 4 off (0 and 4 ignore MANUAL_CONTROL; no RC receiver here)"),
+    _r("MPC_HOLD_DZ", 103, 0.1, 0.0, 1.0, "norm", "Stick deadzone (centred sticks hold)"),
+    _r("MPC_VEL_MANUAL", 104, 10.0, 0.0, 20.0, "m/s", "POSCTL: full-stick horizontal speed (at most MPC_XY_VEL_MAX)"),
+    _r("MPC_XY_MAN_EXPO", 105, 0.6, 0.0, 1.0, "norm", "Horizontal stick expo (0 linear, 1 cubic)"),
+    _r("MPC_Z_MAN_EXPO", 106, 0.6, 0.0, 1.0, "norm", "Throttle stick expo (0 linear, 1 cubic)"),
+    _r("MPC_YAW_EXPO", 107, 0.6, 0.0, 1.0, "norm", "Yaw stick expo (0 linear, 1 cubic)"),
+    _r("MPC_MAN_TILT_MAX", 108, 35.0, 0.0, 90.0, "deg", "ALTCTL: full-stick tilt (at most the 30 deg of an attitude hold)"),
 )
-NEXT_KEY = 98
+NEXT_KEY = 109
 RETIRED_KEYS: frozenset[int] = frozenset({28, 29, 30, 31, 32, 33, 34})
 
 
