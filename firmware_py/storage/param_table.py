@@ -178,8 +178,13 @@ TABLE: tuple[Param, ...] = (
     _r("MPC_Z_MAN_EXPO", 106, 0.6, 0.0, 1.0, "norm", "Throttle stick expo (0 linear, 1 cubic)"),
     _r("MPC_YAW_EXPO", 107, 0.6, 0.0, 1.0, "norm", "Yaw stick expo (0 linear, 1 cubic)"),
     _r("MPC_MAN_TILT_MAX", 108, 35.0, 0.0, 90.0, "deg", "ALTCTL: full-stick tilt (at most the 30 deg of an attitude hold)"),
+    # OFFBOARD (PX4 names, defaults and numbering; navigation/offboard.py). PX4's -1 (disabled),
+    # 6 (terminate) and 7 (lockdown) are not offered: a vehicle without setpoints always stops
+    _r("COM_OF_LOSS_T", 109, 1.0, 0.0, 60.0, "s", "Offboard setpoints lost after this long: COM_OBL_RC_ACT"),
+    _i("COM_OBL_RC_ACT", 110, 0, 0, 5, "", "Offboard loss action: 0 position (hold), 1 altitude, 2 manual "
+       "(hold here), 3 return, 4 land, 5 hold"),
 )
-NEXT_KEY = 109
+NEXT_KEY = 111
 RETIRED_KEYS: frozenset[int] = frozenset({28, 29, 30, 31, 32, 33, 34})
 
 
