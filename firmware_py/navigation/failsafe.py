@@ -38,6 +38,8 @@ class Action(Enum):
 # NAV_DLL_ACT and GF_ACTION values (PX4 numbering) -> what the failsafe does (None: off)
 DLL_ACTIONS = {0: None, 1: Action.HOLD, 2: Action.RTL, 3: Action.LAND}
 GF_ACTIONS = {0: None, 1: Action.WARN, 2: Action.HOLD, 3: Action.RTL}
+RCL_ACTIONS = DLL_ACTIONS       # NAV_RCL_ACT: the same numbering (the stick room, manual.py, watches it)
+RC_LOST = "manual control lost"
 
 
 DOING = {Action.HOLD: "holding", Action.RTL: "returning to launch", Action.LAND: "landing"}
@@ -134,6 +136,12 @@ class FailsafeMonitor:
             self._decide(out, why, GF_ACTIONS.get(int(p("GF_ACTION"))))
         elif not breached:
             self._fence_breached = False
+        return out
+
+    def decide(self, why: str, action: Action | None) -> list[Failsafe]:
+        """A failsafe another room watches (RC loss, manual.py): in force from now, to act on."""
+        out: list[Failsafe] = []
+        self._decide(out, why, action)
         return out
 
     def _decide(self, out: list[Failsafe], why: str, action: Action | None, severity: int = 2) -> None:
