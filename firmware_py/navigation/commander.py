@@ -29,6 +29,7 @@ from .circle import DEFAULT_PERIOD_S, DEFAULT_RADIUS_M, DEFAULT_RISE_M, Circle
 from .failsafe import Action, Failsafe, FailsafeMonitor
 from .feasibility import mission_infeasible
 from .land import Landing, landed_state
+from .manual import ManualControl
 from .mission import MS_NOT_STARTED, Mission
 from .modes import CommandResult, NavState, Outcome
 from .preflight import prearm_failure
@@ -68,6 +69,7 @@ class Commander:
         self.rtl_room = self._rtl           # the GCS mission service hands it the rally points
         self._circle: Circle | Orbit | None = None     # ORBIT's circle: the seed's or DO_ORBIT's
         self.home_set = False                     # DO_SET_HOME gave home: arming keeps it (PX4 manual_home)
+        self.manual = ManualControl()             # the joystick: sticks, stick arming, RC loss (manual.py)
         self.mission.set_state(MS_NOT_STARTED, in_mission=False)
 
     # ------------------------------------------------------------------ views
@@ -194,6 +196,8 @@ class Commander:
 
     def set_mode(self, nav: NavState) -> CommandResult:
         """DO_SET_MODE: LOITER, MISSION, RTL, LAND, TAKEOFF or POSCTL."""
+        if nav is NavState.ALTCTL:                          # by stick, where the law holds an attitude
+            return self.manual.enter_altctl(self, self._last_us or 0)
         if nav is NavState.LOITER or nav is NavState.POSCTL:
             return self.hold(nav)
         if nav is NavState.MISSION and not self.armed:      # PX4: AUTO.MISSION on the ground, flown at arming
@@ -256,6 +260,10 @@ class Commander:
         """DO_SET_CAM_TRIGG_DIST: 0 stops; a positive distance takes the first photo now, like PX4."""
         self.camera.set_trigger_distance(dist_m)
 
+    def manual_control(self, sticks, now_us: int) -> None:
+        """A valid MANUAL_CONTROL (manual.Sticks, firmware clock): flown at the navigator rate."""
+        self.manual.input(self, sticks, now_us)
+
     def gcs_heartbeat(self, now_us: int) -> None:
         """A GCS HEARTBEAT arrived (firmware clock)."""
         if self.failsafes.heartbeat(now_us, self.params.get("COM_DL_LOSS_T")):
@@ -282,6 +290,7 @@ class Commander:
         if not self._ready_said and not self.armed and self.prearm_failure() is None:
             self._ready_said = True
             self.notify(6, READY_TEXT)      # PX4 says so once; launchers wait for it
+        self.manual.step(self, est, dt)     # stick arming, RC loss, the sticks in POSCTL / ALTCTL
         if self.flying:
             for failsafe in self.failsafes.check(est, self.params, self.home_ned):
                 self._act(failsafe)
