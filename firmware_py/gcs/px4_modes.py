@@ -18,7 +18,7 @@ NAV_TO_PX4: dict[NavState, tuple[str, str | None]] = {
     NavState.IDLE: ("AUTO", "LOITER"), NavState.LOITER: ("AUTO", "LOITER"),
     NavState.MISSION: ("AUTO", "MISSION"), NavState.RTL: ("AUTO", "RTL"), NavState.LAND: ("AUTO", "LAND"),
     NavState.TAKEOFF: ("AUTO", "TAKEOFF"), NavState.POSCTL: ("POSCTL", None), NavState.ALTCTL: ("ALTCTL", None),
-    NavState.ORBIT: ("POSCTL", "ORBIT")}
+    NavState.ORBIT: ("POSCTL", "ORBIT"), NavState.OFFBOARD: ("OFFBOARD", None)}
 
 # (main number, sub number) -> the NavState that flies it. POSCTL sub modes 0 (POSCTL) and
 # 2 (SLOW) hold position; 1 (ORBIT) is not entered by DO_SET_MODE (PX4 starts an orbit with
@@ -31,6 +31,7 @@ PX4_TO_NAV: dict[tuple[int, int | None], NavState] = {
     (MAIN["AUTO"], AUTO_SUB["LAND"]): NavState.LAND,
     (MAIN["AUTO"], AUTO_SUB["TAKEOFF"]): NavState.TAKEOFF,
     (MAIN["POSCTL"], None): NavState.POSCTL,
+    (MAIN["OFFBOARD"], 0): NavState.OFFBOARD,
 }
 
 

@@ -21,6 +21,7 @@ class NavState(Enum):
     POSCTL = "posctl"           # POSCTL: without sticks it holds position, like LOITER
     ORBIT = "orbit"             # POSCTL sub-mode Orbit: seed 000's test circle (navigation/circle.py)
     ALTCTL = "altctl"           # ALTCTL: a programmed attitude held, altitude held (seed 001 sec. 6.2)
+    OFFBOARD = "offboard"       # OFFBOARD: a companion computer's setpoints (navigation/offboard.py)
 
 
 class Outcome(Enum):
