@@ -23,7 +23,7 @@ NAV_TO_PX4: dict[NavState, tuple[str, str | None]] = {
 # (main number, sub number) -> the NavState that flies it. POSCTL sub modes 0 (POSCTL) and
 # 2 (SLOW) hold position; 1 (ORBIT) is not entered by DO_SET_MODE (PX4 starts an orbit with
 # MAV_CMD_DO_ORBIT, its centre and radius; here the circle is the `circle` command). ALTCTL is
-# entered by its own command.
+# flown by joystick (MANUAL_CONTROL) where the law can hold an attitude (navigation/manual.py).
 PX4_TO_NAV: dict[tuple[int, int | None], NavState] = {
     (MAIN["AUTO"], AUTO_SUB["LOITER"]): NavState.LOITER,
     (MAIN["AUTO"], AUTO_SUB["MISSION"]): NavState.MISSION,
@@ -31,6 +31,7 @@ PX4_TO_NAV: dict[tuple[int, int | None], NavState] = {
     (MAIN["AUTO"], AUTO_SUB["LAND"]): NavState.LAND,
     (MAIN["AUTO"], AUTO_SUB["TAKEOFF"]): NavState.TAKEOFF,
     (MAIN["POSCTL"], None): NavState.POSCTL,
+    (MAIN["ALTCTL"], 0): NavState.ALTCTL,
     (MAIN["OFFBOARD"], 0): NavState.OFFBOARD,
 }
 

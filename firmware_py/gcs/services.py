@@ -13,6 +13,7 @@ from quadsitl_common.mavlink_udp import mavlink
 
 from .commands import CommandService, VehicleCommands
 from .ftp import FtpServer
+from .manual_control import ManualControlHandler
 from .parameters import ParameterService
 from .probes import Probes
 from .router import Router
@@ -49,7 +50,8 @@ class GcsServices:
         if self.signing is not None:
             self.router.signing = self.signing
             self.router.add_handlers(self.signing.handlers())
-        for room in (self.probes, self.commands, self.parameters, missions):
+        self.manual_control = ManualControlHandler(self.router, commander, params)   # joystick sticks
+        for room in (self.probes, self.commands, self.parameters, missions, self.manual_control):
             if room is not None:
                 self.router.add_handlers(room.handlers())
 
