@@ -31,6 +31,7 @@ from .feasibility import mission_infeasible
 from .land import Landing, landed_state
 from .manual import ManualControl
 from .mission import MS_NOT_STARTED, Mission
+from .offboard import Offboard
 from .modes import CommandResult, NavState, Outcome
 from .preflight import prearm_failure
 from .orbit import Orbit
@@ -68,6 +69,7 @@ class Commander:
         self._rtl, self._land = ReturnToLaunch(), Landing()
         self.rtl_room = self._rtl           # the GCS mission service hands it the rally points
         self._circle: Circle | Orbit | None = None     # ORBIT's circle: the seed's or DO_ORBIT's
+        self.offboard = Offboard(attitude_capable)      # OFFBOARD's setpoints (the GCS hands them over)
         self.home_set = False                     # DO_SET_HOME gave home: arming keeps it (PX4 manual_home)
         self.manual = ManualControl()             # the joystick: sticks, stick arming, RC loss (manual.py)
         self.mission.set_state(MS_NOT_STARTED, in_mission=False)
@@ -208,7 +210,7 @@ class Commander:
             self.ground_mode = NavState.MISSION
             return CommandResult(Outcome.ACCEPTED)
         enter = {NavState.MISSION: self.mission_start, NavState.RTL: self.rtl, NavState.LAND: self.land,
-                 NavState.TAKEOFF: self.takeoff}.get(nav)
+                 NavState.TAKEOFF: self.takeoff, NavState.OFFBOARD: lambda: self.offboard.enter(self)}.get(nav)
         return enter() if enter else CommandResult(Outcome.DENIED, f"mode {nav.name} cannot be commanded")
 
     def set_mission_current(self, seq: int, reset: bool = False) -> CommandResult:
@@ -282,6 +284,8 @@ class Commander:
         self.camera.step(est)
         if self.nav is NavState.ORBIT:
             return self._circle.step(self.ref, est, dt)
+        if self.nav is NavState.OFFBOARD:
+            return self.offboard.step(self.ref, est, dt)
         return self.ref.step(est, dt, hold_attitude=self.nav is NavState.ALTCTL)
 
     def navigate(self, est: StateEstimate) -> None:
@@ -298,6 +302,8 @@ class Commander:
                 self.mission.step(est, self, self._last_us)
             elif self.nav is NavState.RTL:
                 self._rtl_step(est)
+            elif self.nav is NavState.OFFBOARD:
+                self.offboard.watch(self)
             if self._land.active and self.flying:
                 self._land_step(est, dt)
             if self.nav is NavState.TAKEOFF and self.ref.tracker.arrived(self.ref.target_ned):
