@@ -22,6 +22,7 @@ class NavState(Enum):
     ORBIT = "orbit"             # POSCTL sub-mode Orbit: seed 000's test circle (navigation/circle.py)
     ALTCTL = "altctl"           # ALTCTL: a programmed attitude held, altitude held (seed 001 sec. 6.2)
     OFFBOARD = "offboard"       # OFFBOARD: a companion computer's setpoints (navigation/offboard.py)
+    FOLLOW = "follow"           # AUTO.FOLLOW_TARGET: beside a moving target (navigation/follow.py)
 
 
 class Outcome(Enum):
