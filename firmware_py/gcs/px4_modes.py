@@ -8,7 +8,7 @@ from __future__ import annotations
 from ..navigation.commander import NavState
 
 MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6, "STABILIZED": 7}
-AUTO_SUB = {"READY": 1, "TAKEOFF": 2, "LOITER": 3, "MISSION": 4, "RTL": 5, "LAND": 6}
+AUTO_SUB = {"READY": 1, "TAKEOFF": 2, "LOITER": 3, "MISSION": 4, "RTL": 5, "LAND": 6, "FOLLOW_TARGET": 8}
 POSCTL_SUB = {"POSCTL": 0, "ORBIT": 1, "SLOW": 2}
 SUB = {"AUTO": AUTO_SUB, "POSCTL": POSCTL_SUB}      # the sub-mode names of each main mode
 
@@ -18,7 +18,8 @@ NAV_TO_PX4: dict[NavState, tuple[str, str | None]] = {
     NavState.IDLE: ("AUTO", "LOITER"), NavState.LOITER: ("AUTO", "LOITER"),
     NavState.MISSION: ("AUTO", "MISSION"), NavState.RTL: ("AUTO", "RTL"), NavState.LAND: ("AUTO", "LAND"),
     NavState.TAKEOFF: ("AUTO", "TAKEOFF"), NavState.POSCTL: ("POSCTL", None), NavState.ALTCTL: ("ALTCTL", None),
-    NavState.ORBIT: ("POSCTL", "ORBIT"), NavState.OFFBOARD: ("OFFBOARD", None)}
+    NavState.ORBIT: ("POSCTL", "ORBIT"), NavState.OFFBOARD: ("OFFBOARD", None),
+    NavState.FOLLOW: ("AUTO", "FOLLOW_TARGET")}
 
 # (main number, sub number) -> the NavState that flies it. POSCTL sub modes 0 (POSCTL) and
 # 2 (SLOW) hold position; 1 (ORBIT) is not entered by DO_SET_MODE (PX4 starts an orbit with
@@ -30,6 +31,7 @@ PX4_TO_NAV: dict[tuple[int, int | None], NavState] = {
     (MAIN["AUTO"], AUTO_SUB["RTL"]): NavState.RTL,
     (MAIN["AUTO"], AUTO_SUB["LAND"]): NavState.LAND,
     (MAIN["AUTO"], AUTO_SUB["TAKEOFF"]): NavState.TAKEOFF,
+    (MAIN["AUTO"], AUTO_SUB["FOLLOW_TARGET"]): NavState.FOLLOW,
     (MAIN["POSCTL"], None): NavState.POSCTL,
     (MAIN["ALTCTL"], 0): NavState.ALTCTL,
     (MAIN["OFFBOARD"], 0): NavState.OFFBOARD,
