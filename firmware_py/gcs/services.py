@@ -14,6 +14,7 @@ from quadsitl_common.mavlink_udp import mavlink
 from .commands import CommandService, VehicleCommands
 from .ftp import FtpServer
 from .manual_control import ManualControlHandler
+from .offboard import OffboardInput
 from .parameters import ParameterService
 from .probes import Probes
 from .router import Router
@@ -51,7 +52,8 @@ class GcsServices:
             self.router.signing = self.signing
             self.router.add_handlers(self.signing.handlers())
         self.manual_control = ManualControlHandler(self.router, commander, params)   # joystick sticks
-        for room in (self.probes, self.commands, self.parameters, missions, self.manual_control):
+        self.offboard = OffboardInput(self.router, commander, view)      # OFFBOARD setpoints
+        for room in (self.probes, self.commands, self.parameters, missions, self.manual_control, self.offboard):
             if room is not None:
                 self.router.add_handlers(room.handlers())
 
