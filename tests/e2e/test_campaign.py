@@ -7,6 +7,7 @@ failing rows are known before anything flies.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -70,6 +71,15 @@ def wait_rows(results: Path, at_least: int, proc: subprocess.Popen, timeout_s: f
                 return n
         time.sleep(0.2)
     raise AssertionError(f"fewer than {at_least} rows in {results} after {timeout_s} s")
+
+
+def wait_progress(proc: subprocess.Popen, done: int) -> str:
+    """Read the campaign's progress lines until one says at least `done` runs are done."""
+    for line in proc.stdout:
+        m = re.search(r"\] (\d+)/\d+ done", line)
+        if m and int(m.group(1)) >= done:
+            return line
+    raise AssertionError(f"the campaign ended before {done} runs were done")
 
 
 def deterministic(rows: list[dict]) -> list[dict]:
@@ -151,8 +161,9 @@ def test_ctrl_c_then_a_killed_client_then_resume_runs_only_the_missing_rows(tmp_
     path = campaign_file(tmp_path, "hover40r", seeds=20)
     results = tmp_path / "r.parquet"
     proc = start("campaign", "run", path, "--results", results, "--workers", 2, "--keep-logs", "none")
-    wait_rows(results, 4, proc)
-    os.kill(proc.pid, signal.SIGINT)               # Ctrl-C: what finished is stored, and said so
+    wait_progress(proc, 4)                         # from its own progress line: polling the Parquet
+    os.kill(proc.pid, signal.SIGINT)               # store under load was once slower than the campaign
+                                                   # Ctrl-C: what finished is stored, and said so
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, out
     interrupted = read_rows(results)
