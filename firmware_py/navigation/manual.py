@@ -17,10 +17,11 @@
                           failsafe. Regained: said; the action in force goes on until a mode change
                           (PX4's clear condition OnModeChangeOrDisarm).
 
-How the laws take it: the stick speeds move the target (position integrated from the velocity)
-that the reference generator's tracker follows (reference.py), so every controller tracks a
-smooth position, velocity and acceleration; the target is kept within the tracker's stopping
-distance plus LEAD_MARGIN_M, so centring the sticks brakes at MPC_ACC_HOR and holds where it stops.
+How the laws take it: the sticks move the target that the reference generator's tracker follows
+(reference.py): it is put the tracker's stopping distance ahead along the stick velocity, so the
+tracker runs at that velocity and its position is the integral of it; every controller tracks a
+smooth position, velocity and acceleration. Centring the sticks leaves the last target, where the
+tracker stops braking at MPC_ACC_HOR: the vehicle holds there (PX4's brake, then position lock).
 
 The commander keeps the entry points (``manual_control``, a line in ``navigate`` and ``set_mode``);
 this room owns the last sticks, the gesture timer and the loss state, and acts on the commander
@@ -37,11 +38,12 @@ from ..messages import StateEstimate
 from .failsafe import RC_LOST, RCL_ACTIONS
 from .modes import CommandResult, NavState, Outcome
 from .reference import MAX_HOLD_TILT_RAD, YAW_ACC_RAD_S2
+from .trajectory import PathLimits, direction_speed_limit
 
 THROTTLE_LOW = 0.1          # PX4 isThrottleLow: throttle stick below 10 %
 YAW_GESTURE = 0.9           # PX4: yaw stick beyond 90 % right (arm) or left (disarm)
-LEAD_MARGIN_M = 0.2         # the stick target runs at most this far beyond the stopping point
-YAW_LEAD_MARGIN_RAD = 0.05
+LEAD_MARGIN_M = 0.02        # the stick target this far beyond the stopping distance (speed within a few %)
+YAW_LEAD_MARGIN_RAD = 0.01
 ALTCTL_YAW_LEAD_RAD = 0.3   # ALTCTL: the yaw setpoint stays this close to the heading
 MANUAL_MODES = (NavState.POSCTL, NavState.ALTCTL, NavState.ORBIT)     # PX4 flag_control_manual_enabled
 RCL_EXCEPT_BITS = {NavState.MISSION: 1, NavState.LOITER: 2, NavState.TAKEOFF: 2}   # COM_RCL_EXCEPT
@@ -104,17 +106,18 @@ def tilt_setpoint(s: Sticks, params) -> tuple[float, float]:
     return roll * tilt, -pitch * tilt
 
 
-def _lead_limited(target, pre_pos, pre_vel, acc_m_s2: float):
-    """``target`` pulled back to within the tracker's stopping distance + LEAD_MARGIN_M of its
-    pre-reference: centring the sticks then stops the vehicle at once, not where a run-away target is."""
-    s2 = sum(v * v for v in pre_vel)
-    lead = s2 / (2.0 * max(acc_m_s2, 1e-3)) + LEAD_MARGIN_M
-    d = [t - p for t, p in zip(target, pre_pos)]
-    dist = math.sqrt(sum(x * x for x in d))
-    if dist <= lead:
-        return tuple(target)
-    k = lead / dist
-    return tuple(p + x * k for p, x in zip(pre_pos, d))
+def stick_target(vel, pre_pos, lim: PathLimits, dt: float, floor_d: float | None):
+    """Where the tracker must aim to run at ``vel`` (NED) [m/s]: its stopping distance at
+    MPC_ACC_HOR ahead along ``vel``, at the speed it can fly there (``lim``), plus one navigator
+    period and LEAD_MARGIN_M (the target moves at the navigator rate): it then flies at the stick's
+    speed, and centred sticks leave a target it brakes to at once. ``floor_d``: never below this
+    down coordinate (home)."""
+    v = math.sqrt(sum(x * x for x in vel))
+    u = tuple(x / v for x in vel)
+    v = min(v, direction_speed_limit(u, lim))
+    lead = v * v / (2.0 * max(lim.acc_m_s2, 1e-3)) + v * dt + LEAD_MARGIN_M
+    n, e, d = (p + x * lead for p, x in zip(pre_pos, u))
+    return (n, e, d if floor_d is None else min(d, floor_d))
 
 
 class ManualControl:
@@ -205,28 +208,25 @@ class ManualControl:
         vel, rate = stick_setpoint(self.sticks, est.euler_rad[2], c.params)
         ref = c.ref
         if vel != (0.0, 0.0, 0.0):
-            n, e, d = (t + v * dt for t, v in zip(ref.target_ned, vel))
-            if c.home_ned is not None:
-                d = min(d, c.home_ned[2])      # a stick held down never drives below home
-            ref.fly_to(_lead_limited((n, e, d), ref.tracker.pre_pos, ref.tracker.pre_vel,
-                                     c.params.get("MPC_ACC_HOR")))
+            ref.fly_to(stick_target(vel, ref.tracker.pre_pos, ref.limits(False).path, dt, self._floor(c)))
         if rate != 0.0:
             yt = ref.yaw
-            lead = yt.pre_rate * yt.pre_rate / (2.0 * YAW_ACC_RAD_S2) + YAW_LEAD_MARGIN_RAD
-            ahead = max(-lead, min(lead, wrap_pi(ref.yaw_sp + rate * dt - yt.pre)))
-            ref.face(wrap_pi(yt.pre + ahead))
+            lead = rate * rate / (2.0 * YAW_ACC_RAD_S2) + abs(rate) * dt + YAW_LEAD_MARGIN_RAD
+            ref.face(wrap_pi(yt.pre + math.copysign(lead, rate)))
+
+    @staticmethod
+    def _floor(c) -> float | None:
+        """A stick held down never drives below home."""
+        return None if c.home_ned is None else c.home_ned[2]
 
     def _altctl(self, c, est: StateEstimate, dt: float) -> None:
         vel, rate = stick_setpoint(self.sticks, est.euler_rad[2], c.params)
         roll, pitch = tilt_setpoint(self.sticks, c.params)
         ref = c.ref
         if vel[2] != 0.0:
-            n, e, d = ref.target_ned
-            d = d + vel[2] * dt
-            if c.home_ned is not None:
-                d = min(d, c.home_ned[2])
-            ref.fly_to(_lead_limited((n, e, d), ref.tracker.pre_pos, ref.tracker.pre_vel,
-                                     c.params.get("MPC_ACC_HOR")))
+            pre = ref.tracker.pre_pos
+            _, _, d = stick_target((0.0, 0.0, vel[2]), pre, ref.limits(False).path, dt, self._floor(c))
+            ref.fly_to((ref.target_ned[0], ref.target_ned[1], d))
         yaw = est.euler_rad[2]
         ahead = max(-ALTCTL_YAW_LEAD_RAD, min(ALTCTL_YAW_LEAD_RAD, wrap_pi(ref.attitude_sp[2] + rate * dt - yaw)))
         ref.attitude_sp = (roll, pitch, wrap_pi(yaw + ahead))
