@@ -1,0 +1,116 @@
+"""MAVSDK (4.x native binding) offboard against the real processes, the shapes of MAVSDK's own
+examples: arm, an initial setpoint, offboard.start() from the ground; position NED (a 5 m square at
+5 m), velocity NED (a leg north, then east), velocity body (forward, then a yaw); offboard.stop();
+land. The track is checked against LOCAL_POSITION_NED (MAVSDK's position_velocity_ned)."""
+import asyncio
+import math
+
+import pytest
+
+from tests.e2e.sitl_run import Sitl
+
+pytest.importorskip("mavsdk.asyncio", reason="pip install mavsdk (the 4.x native binding)")
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
+from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
+from mavsdk.asyncio.plugins.offboard import OffboardAsync  # noqa: E402
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
+from mavsdk.plugins.offboard import PositionNedYaw, VelocityBodyYawspeed, VelocityNedYaw  # noqa: E402
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+
+
+async def first(stream, predicate, timeout_s):
+    async def run():
+        async for value in stream:
+            if predicate(value):
+                return value
+    return await asyncio.wait_for(run(), timeout_s)
+
+
+class Track:
+    """The latest LOCAL_POSITION_NED and heading, kept by background subscriptions."""
+
+    def __init__(self, tel):
+        self.pos, self.yaw_deg = None, None
+        self.tasks = [asyncio.ensure_future(self._pos(tel)), asyncio.ensure_future(self._yaw(tel))]
+
+    async def _pos(self, tel):
+        async for pv in tel.subscribe_position_velocity_ned():
+            self.pos = (pv.position.north_m, pv.position.east_m, pv.position.down_m)
+
+    async def _yaw(self, tel):
+        async for h in tel.subscribe_heading():
+            self.yaw_deg = h.heading_deg
+
+    async def until_near(self, target, tol_m, timeout_s):
+        async def run():
+            while self.pos is None or math.dist(self.pos, target) > tol_m:
+                await asyncio.sleep(0.05)
+        await asyncio.wait_for(run(), timeout_s)
+
+
+async def fly(api_port, log):
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as m:
+        await m.add_any_connection(f"udpin://0.0.0.0:{api_port}")
+        system = await m.first_autopilot(timeout_s=30.0)
+        tel, act, off = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
+        await first(tel.subscribe_health_all_ok(), bool, 60)
+        track = Track(tel)
+        await act.arm()
+        await off.set_position_ned(PositionNedYaw(0.0, 0.0, 0.0, 0.0))      # the initial setpoint
+        await off.start()
+        # position NED: a 5 m square at 5 m
+        square = [(0.0, 0.0, -5.0), (5.0, 0.0, -5.0), (5.0, 5.0, -5.0), (0.0, 5.0, -5.0), (0.0, 0.0, -5.0)]
+        for corner in square:
+            await off.set_position_ned(PositionNedYaw(*corner, 0.0))
+            await track.until_near(corner, 0.3, 30)
+            log.append(("corner", corner, track.pos))
+        # velocity NED: 1 m/s north for 4 s, then 1 m/s east for 4 s, then stop
+        start = track.pos
+        await off.set_velocity_ned(VelocityNedYaw(1.0, 0.0, 0.0, 0.0))
+        await asyncio.sleep(4.0 / SPEED)
+        mid = track.pos
+        await off.set_velocity_ned(VelocityNedYaw(0.0, 1.0, 0.0, 0.0))
+        await asyncio.sleep(4.0 / SPEED)
+        await off.set_velocity_ned(VelocityNedYaw(0.0, 0.0, 0.0, 0.0))
+        await asyncio.sleep(2.0 / SPEED)
+        log.append(("velocity ned", start, mid, track.pos))
+        # velocity body: forward 1 m/s (heading 0: north), then turn at 30 deg/s in place
+        body0 = track.pos
+        await off.set_velocity_body(VelocityBodyYawspeed(1.0, 0.0, 0.0, 0.0))
+        await asyncio.sleep(3.0 / SPEED)
+        await off.set_velocity_body(VelocityBodyYawspeed(0.0, 0.0, 0.0, 30.0))
+        yaw0 = track.yaw_deg
+        await asyncio.sleep(3.0 / SPEED)
+        await off.set_velocity_body(VelocityBodyYawspeed(0.0, 0.0, 0.0, 0.0))
+        await asyncio.sleep(1.0 / SPEED)
+        log.append(("velocity body", body0, track.pos, yaw0, track.yaw_deg))
+        await off.stop()
+        await act.land()
+        await first(tel.subscribe_armed(), lambda armed: not armed, 120)
+        for t in track.tasks:
+            t.cancel()
+    return log
+
+
+SPEED = 4
+
+
+def test_mavsdk_offboard_position_square_velocity_ned_velocity_body_then_land(tmp_path):
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed=str(SPEED))
+    log = []
+    try:
+        asyncio.run(asyncio.wait_for(fly(run.api_port, log), 180))
+    finally:
+        run.stop()
+    corners = [entry for entry in log if entry[0] == "corner"]
+    assert len(corners) == 5                                    # every corner of the square reached
+    _, start, mid, end = next(e for e in log if e[0] == "velocity ned")
+    assert mid[0] - start[0] == pytest.approx(4.0, abs=1.5)     # 4 s at 1 m/s north (less the start)
+    assert end[1] - mid[1] == pytest.approx(4.0, abs=1.5)       # then east
+    assert abs(end[2] - start[2]) < 0.5                         # at the same altitude
+    _, b0, b1, yaw0, yaw1 = next(e for e in log if e[0] == "velocity body")
+    assert b1[0] - b0[0] > 1.5 and abs(b1[1] - b0[1]) < 1.0     # forward was north
+    turned = (yaw1 - yaw0 + 540.0) % 360.0 - 180.0
+    assert turned == pytest.approx(90.0, abs=35.0)              # 3 s at 30 deg/s
