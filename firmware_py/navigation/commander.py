@@ -24,7 +24,7 @@ from quadsitl_common.px4_sitl import READY_TEXT
 
 from ..messages import Reference, StateEstimate
 from .camera import Camera
-from . import flight_commands as fc
+from . import flight_commands as fc, follow
 from .circle import DEFAULT_PERIOD_S, DEFAULT_RADIUS_M, DEFAULT_RISE_M, Circle
 from .failsafe import Action, Failsafe, FailsafeMonitor
 from .feasibility import mission_infeasible
@@ -66,7 +66,7 @@ class Commander:
         self.mission = Mission()
         self.camera = Camera()
         self.failsafes = FailsafeMonitor()
-        self._rtl, self._land = ReturnToLaunch(), Landing()
+        self._rtl, self._land, self.follow = ReturnToLaunch(), Landing(), follow.Follow()   # follow: FOLLOW_TARGET
         self.rtl_room = self._rtl           # the GCS mission service hands it the rally points
         self._circle: Circle | Orbit | None = None     # ORBIT's circle: the seed's or DO_ORBIT's
         self.offboard = Offboard(attitude_capable)      # OFFBOARD's setpoints (the GCS hands them over)
@@ -200,7 +200,7 @@ class Commander:
         """DO_SET_MODE: LOITER, MISSION, RTL, LAND, TAKEOFF or POSCTL."""
         if nav is NavState.ALTCTL:                          # by stick, where the law holds an attitude
             return self.manual.enter_altctl(self, self._last_us or 0)
-        if nav is NavState.LOITER or nav is NavState.POSCTL:
+        if nav in (NavState.LOITER, NavState.POSCTL, NavState.FOLLOW):     # FOLLOW: follow.py
             return self.hold(nav)
         if nav is NavState.MISSION and not self.armed:      # PX4: AUTO.MISSION on the ground, flown at arming
             why = self._mission_refusal("Mission mode denied: no mission")
@@ -304,6 +304,8 @@ class Commander:
                 self._rtl_step(est)
             elif self.nav is NavState.OFFBOARD:
                 self.offboard.watch(self)
+            elif self.nav is NavState.FOLLOW:
+                self.follow.step(self, est)
             if self._land.active and self.flying:
                 self._land_step(est, dt)
             if self.nav is NavState.TAKEOFF and self.ref.tracker.arrived(self.ref.target_ned):

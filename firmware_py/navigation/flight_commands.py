@@ -73,7 +73,9 @@ def land(c) -> CommandResult:
 
 
 def hold(c, nav: NavState) -> CommandResult:
-    """AUTO.LOITER (or POSCTL) at the point where the reference can stop."""
+    """AUTO.LOITER (or POSCTL) at the point where the reference can stop; FOLLOW: follow.py."""
+    if nav is NavState.FOLLOW:
+        return c.follow.enter(c)
     if not c.armed or c.nav is NavState.IDLE:
         c.ground_mode = nav                  # PX4 takes the mode on the ground and keeps it
         return CommandResult(Outcome.ACCEPTED, "on ground")

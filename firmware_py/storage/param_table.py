@@ -183,8 +183,15 @@ TABLE: tuple[Param, ...] = (
     _r("COM_OF_LOSS_T", 109, 1.0, 0.0, 60.0, "s", "Offboard setpoints lost after this long: COM_OBL_RC_ACT"),
     _i("COM_OBL_RC_ACT", 110, 0, 0, 5, "", "Offboard loss action: 0 position (hold), 1 altitude, 2 manual "
        "(hold here), 3 return, 4 land, 5 hold"),
+    # FOLLOW_TARGET (PX4 1.13+ names and defaults, FlightTaskAutoFollowTarget; navigation/follow.py)
+    _r("FLW_TGT_DST", 111, 8.0, 1.0, 100.0, "m", "Follow target: horizontal distance from the target"),
+    _r("FLW_TGT_HT", 112, 8.0, 8.0, 100.0, "m", "Follow target: height above home (FLW_TGT_ALT_M 0) or the target (2)"),
+    _r("FLW_TGT_FA", 113, 180.0, -180.0, 180.0, "deg", "Follow target: angle from the target's course, "
+       "clockwise (0 front, 90 right, 180 behind)"),
+    _i("FLW_TGT_ALT_M", 114, 0, 0, 2, "", "Follow target altitude: 0 constant above home, 1 as 0 (no range "
+       "finder), 2 track the target's altitude"),
 )
-NEXT_KEY = 111
+NEXT_KEY = 115
 RETIRED_KEYS: frozenset[int] = frozenset({28, 29, 30, 31, 32, 33, 34})
 
 
