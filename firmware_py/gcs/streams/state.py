@@ -9,6 +9,7 @@ from quadsitl_common.mavlink_udp import mavlink
 from quadsitl_common.rotations import quat_from_euler
 
 from ...messages import StateEstimate
+from ...navigation.modes import NavState
 from .sources import StreamSources
 
 M = mavlink
@@ -121,9 +122,29 @@ def position_target_local_ned(src: StreamSources, mav, now: int) -> list:
     ref = src.view.reference
     if ref is None:
         return []
-    return [mav.position_target_local_ned_encode(now // 1000, M.MAV_FRAME_LOCAL_NED, 0, *ref.pos_ned_m,
+    sp = offboard_setpoint(src)         # in OFFBOARD: the type_mask as received (what is commanded)
+    mask = sp.type_mask if sp is not None and sp.attitude_rad is None else 0
+    return [mav.position_target_local_ned_encode(now // 1000, M.MAV_FRAME_LOCAL_NED, mask, *ref.pos_ned_m,
                                                  *ref.vel_ned_m_s, *ref.accel_ned_m_s2, ref.yaw_rad,
-                                                 ref.yaw_rate_rad_s)]
+                                                 ref.yaw_rate_rad_s)] + position_target_global_int(src, mav, now)
+
+
+def offboard_setpoint(src: StreamSources):
+    """The last OFFBOARD setpoint while in OFFBOARD (navigation/offboard.py), else None."""
+    c = src.commander
+    return c.offboard.last if c.nav is NavState.OFFBOARD else None
+
+
+def position_target_global_int(src: StreamSources, mav, now: int) -> list:
+    """In OFFBOARD after a SET_POSITION_TARGET_GLOBAL_INT: the target as received, with the
+    reference's velocity, acceleration, yaw and yaw rate; sent with POSITION_TARGET_LOCAL_NED at its rate."""
+    sp, ref = offboard_setpoint(src), src.view.reference
+    if sp is None or sp.global_target is None or ref is None:
+        return []
+    lat_int, lon_int, alt_m, frame = sp.global_target
+    return [mav.position_target_global_int_encode(now // 1000, frame, sp.type_mask, lat_int, lon_int, alt_m,
+                                                  *ref.vel_ned_m_s, *ref.accel_ned_m_s2, ref.yaw_rad,
+                                                  ref.yaw_rate_rad_s)]
 
 
 def attitude_target(src: StreamSources, mav, now: int) -> list:

@@ -129,9 +129,9 @@ def test_do_set_mode_from_mavproxy_base_flags_29(b):
     assert b.commander.calls == [("set_mode", NavState.LOITER)]
 
 
-@pytest.mark.parametrize("p", [(1, 6, 0), (1, 3, 1), (0, 4, 3), (NAN, NAN, NAN)])
+@pytest.mark.parametrize("p", [(1, 5, 0), (1, 3, 1), (0, 4, 3), (NAN, NAN, NAN)])
 def test_do_set_mode_of_a_mode_not_flown_here_is_unsupported(b, p):
-    """OFFBOARD, POSCTL.ORBIT, a base mode that names no mode, nothing at all."""
+    """ACRO, POSCTL.ORBIT, a base mode that names no mode, nothing at all."""
     assert ack(b.command(M.MAV_CMD_DO_SET_MODE, *p), M.MAV_CMD_DO_SET_MODE).result == M.MAV_RESULT_UNSUPPORTED
     assert b.commander.calls == []
 

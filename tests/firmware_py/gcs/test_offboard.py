@@ -139,3 +139,21 @@ def test_an_attitude_quaternion_is_taken_and_body_rates_are_refused():
     b4 = bench()
     b4.send(b4.client.set_attitude_target_encode(0, 1, 1, 7, quat_from_euler(0.8, 0, 0), 0, 0, 0, 0.6))
     assert "tilt" in texts(b4.tick())[0]
+
+
+def test_do_set_mode_offboard_goes_to_the_commander_and_the_echo_carries_the_mask():
+    from firmware_py.navigation.modes import NavState
+    from firmware_py.gcs.streams.state import position_target_local_ned
+    b = bench()
+    b.command(M.MAV_CMD_DO_SET_MODE, 1, 6, 0)                   # MAVSDK's offboard.start()
+    assert b.commander.calls == [("set_mode", NavState.OFFBOARD)]
+    lat, lon, _ = ned_to_geodetic(10.0, -5.0, 0.0, ORIGIN)
+    b.send(b.client.set_position_target_global_int_encode(0, 1, 1, M.MAV_FRAME_GLOBAL_INT, POS_YAW,
+                                                          round(lat * 1e7), round(lon * 1e7), 1180.0,
+                                                          0, 0, 0, 0, 0, 0, 0.5, 0))
+    b.tick()
+    b.commander.nav = NavState.OFFBOARD
+    local_msg, global_msg = position_target_local_ned(b.gcs.sources, b.client, b.clock.t_us)
+    assert local_msg.type_mask == POS_YAW and global_msg.get_type() == "POSITION_TARGET_GLOBAL_INT"
+    assert (global_msg.lat_int, global_msg.alt, global_msg.coordinate_frame) == \
+        (round(lat * 1e7), 1180.0, M.MAV_FRAME_GLOBAL_INT)
