@@ -13,6 +13,7 @@ from quadsitl_common.mavlink_udp import mavlink
 
 from .commands import CommandService, VehicleCommands
 from .ftp import FtpServer
+from .follow_target import FollowTargetHandler
 from .manual_control import ManualControlHandler
 from .offboard import OffboardInput
 from .parameters import ParameterService
@@ -53,7 +54,9 @@ class GcsServices:
             self.router.add_handlers(self.signing.handlers())
         self.manual_control = ManualControlHandler(self.router, commander, params)   # joystick sticks
         self.offboard = OffboardInput(self.router, commander, view)      # OFFBOARD setpoints
-        for room in (self.probes, self.commands, self.parameters, missions, self.manual_control, self.offboard):
+        self.follow_target = FollowTargetHandler(self.router, commander)  # FOLLOW_TARGET fixes
+        for room in (self.probes, self.commands, self.parameters, missions, self.manual_control, self.offboard,
+                     self.follow_target):
             if room is not None:
                 self.router.add_handlers(room.handlers())
 
