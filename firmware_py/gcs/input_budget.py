@@ -23,11 +23,11 @@ from collections import deque
 MESSAGES_PER_TICK = 8      # x ~25 us (parse + handler) ~ 0.2 ms of the 2.5 ms tick; 3200 a second at 400 Hz
 BYTES_PER_TICK = 2048      # junk parses at ~0.2 ms a kB: at most ~0.45 ms a link a tick
 MAX_DATAGRAM_BYTES = BYTES_PER_TICK   # a bigger datagram never fits a tick: dropped unparsed
-BACKLOG_DATAGRAMS = 128    # 16 ticks of budget: bursts wait, floods are cut (40 ms latency at most)
-SENDER_BACKLOG = 96        # places one sender may hold: a `param load` burst (90) fits, a quarter stays for others
+BACKLOG_DATAGRAMS = 192    # 24 ticks of budget: bursts wait, floods are cut (60 ms latency at most)
+SENDER_BACKLOG = 144       # places one sender may hold: a `param load` burst (110) fits, a quarter stays for others
 READ_PER_TICK = 256        # datagrams taken from the socket a tick, so the reads are bounded too
 SENDER_REPLIES_PER_S = 100.0   # a client's request replies, sustained; PX4 streams ~50 messages/s
-SENDER_BURST = 200.0       # a parameter list (90) and a re-read of every one fit in one burst
+SENDER_BURST = 256.0       # a parameter list (110) and a re-read of every one fit in one burst
 LINK_REPLIES_PER_S = 400.0     # all senders of a link together (spoofed system ids included)
 LINK_BURST = 400.0
 MAX_SENDERS = 64           # buckets kept per link; beyond, the fullest (idle) ones are forgotten
