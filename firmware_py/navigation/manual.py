@@ -46,7 +46,8 @@ LEAD_MARGIN_M = 0.02        # the stick target this far beyond the stopping dist
 YAW_LEAD_MARGIN_RAD = 0.01
 ALTCTL_YAW_LEAD_RAD = 0.3   # ALTCTL: the yaw setpoint stays this close to the heading
 MANUAL_MODES = (NavState.POSCTL, NavState.ALTCTL, NavState.ORBIT)     # PX4 flag_control_manual_enabled
-RCL_EXCEPT_BITS = {NavState.MISSION: 1, NavState.LOITER: 2, NavState.TAKEOFF: 2}   # COM_RCL_EXCEPT
+RCL_EXCEPT_BITS = {NavState.MISSION: 1, NavState.LOITER: 2, NavState.TAKEOFF: 2,      # COM_RCL_EXCEPT
+                   NavState.OFFBOARD: 4}
 
 
 @dataclass(frozen=True)

@@ -225,3 +225,8 @@ def test_altctl_sticks_tilt_up_to_the_hold_limit_and_throttle_moves_the_altitude
     assert cmd.ref.target_ned[2] < d0 - 1.0
     joystick(cmd, sim, 1.0, None)
     assert cmd.nav is NavState.RTL                                           # RC loss in ALTCTL too
+
+
+def test_com_rcl_except_bits_are_px4s():
+    from firmware_py.navigation.manual import RCL_EXCEPT_BITS
+    assert RCL_EXCEPT_BITS == {NavState.MISSION: 1, NavState.LOITER: 2, NavState.TAKEOFF: 2, NavState.OFFBOARD: 4}
