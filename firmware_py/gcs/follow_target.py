@@ -18,6 +18,7 @@ from typing import Protocol
 from ..messages import StateEstimate
 from ..navigation.follow import Follow, TargetFix
 from .router import Handler, LinkState, Router
+from .views import ParamStoreView
 
 MAX_TARGET_SPEED_M_S = 50.0          # ours: faster than any target a quadrotor here can follow
 
@@ -25,6 +26,7 @@ MAX_TARGET_SPEED_M_S = 50.0          # ours: faster than any target a quadrotor 
 class FollowInput(Protocol):
     follow: Follow
     est: StateEstimate | None
+    params: ParamStoreView
 
 
 def decode(msg) -> tuple[TargetFix | None, str | None]:
@@ -57,7 +59,7 @@ class FollowTargetHandler:
         fix, why = decode(msg)
         if why is None:
             c = self.commander
-            why = c.follow.input(fix, now, c.est)
+            why = c.follow.input(fix, now, c.est, c.params)
             why = f"FOLLOW_TARGET: {why}" if why else None
         if why:
             self.router.count_bad(why)

@@ -190,8 +190,12 @@ TABLE: tuple[Param, ...] = (
        "clockwise (0 front, 90 right, 180 behind)"),
     _i("FLW_TGT_ALT_M", 114, 0, 0, 2, "", "Follow target altitude: 0 constant above home, 1 as 0 (no range "
        "finder), 2 track the target's altitude"),
+    _r("FLW_TGT_RS", 115, 0.1, 0.0, 1.0, "norm", "Follow target: smoothing of the fixes (0 the fix as it is, "
+       "higher less noise, more lag)"),
+    _r("FLW_TGT_MAX_VEL", 116, 5.0, 0.0, 20.0, "m/s", "Follow target: top speed round the target when its "
+       "course or FLW_TGT_FA changes"),
 )
-NEXT_KEY = 115
+NEXT_KEY = 117
 RETIRED_KEYS: frozenset[int] = frozenset({28, 29, 30, 31, 32, 33, 34})
 
 

@@ -17,7 +17,7 @@ class FollowRecorder:
     def __init__(self, answer=None):
         self.fixes, self.answer = [], answer
 
-    def input(self, fix, now_us, est):
+    def input(self, fix, now_us, est, params):
         self.fixes.append((fix, now_us, est))
         return self.answer
 
@@ -25,7 +25,7 @@ class FollowRecorder:
 @pytest.fixture
 def b():
     bench = Bench()
-    bench.commander.follow, bench.commander.est = FollowRecorder(), "the estimate"
+    bench.commander.follow, bench.commander.est, bench.commander.params = FollowRecorder(), "the estimate", "params"
     return bench
 
 

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from firmware_py.navigation.follow import TARGET_STALE_S, TargetFix, follow_offset_ne
+from firmware_py.navigation.follow import TARGET_STALE_S, TargetFix, reference_lead_s
 from firmware_py.navigation.modes import NavState, Outcome
 from tests.firmware_py.navigation.helpers import ORIGIN, airborne, ll, make
 
@@ -28,7 +28,7 @@ class Walker:
         lat, lon = ll(*self.where())
         vel = (self.vn, self.ve, 0.0) if self.with_vel else None
         self.reasons.append(self.cmd.follow.input(TargetFix(lat, lon, ALT0, vel), self.sim.t_us,
-                                                  self.cmd.est))
+                                                  self.cmd.est, self.cmd.params))
 
     def walk(self, seconds):
         for _ in range(round(seconds * 5)):
@@ -122,7 +122,7 @@ def test_a_far_fix_is_ignored_with_a_reason_and_does_not_move_the_vehicle():
     cmd, sim = airborne(5.0)
     cmd.set_mode(NavState.FOLLOW)
     lat, lon = ll(5000.0, 0.0)
-    why = cmd.follow.input(TargetFix(lat, lon, ALT0, (0.0, 0.0, 0.0)), sim.t_us, cmd.est)
+    why = cmd.follow.input(TargetFix(lat, lon, ALT0, (0.0, 0.0, 0.0)), sim.t_us, cmd.est, cmd.params)
     assert why == "target 5.0 km away (> 1 km)"
     here = list(sim.pos)
     sim.run(5.0)
@@ -131,7 +131,7 @@ def test_a_far_fix_is_ignored_with_a_reason_and_does_not_move_the_vehicle():
 
 def test_without_a_global_position_a_fix_is_ignored():
     cmd, sim = make()
-    assert cmd.follow.input(TargetFix(*ll(1.0, 1.0), ALT0, None), 0, None) == "no global position yet"
+    assert cmd.follow.input(TargetFix(*ll(1.0, 1.0), ALT0, None), 0, None, cmd.params) == "no global position yet"
 
 
 def test_3d_tracking_flies_above_the_target_altitude():
@@ -141,12 +141,50 @@ def test_3d_tracking_flies_above_the_target_altitude():
     cmd.set_mode(NavState.FOLLOW)
     for _ in range(100):                        # the target 3 m above home (a hill)
         lat, lon = ll(*w.where())
-        cmd.follow.input(TargetFix(lat, lon, ALT0 + 3.0, (0.0, 1.0, 0.0)), sim.t_us, cmd.est)
+        cmd.follow.input(TargetFix(lat, lon, ALT0 + 3.0, (0.0, 1.0, 0.0)), sim.t_us, cmd.est, cmd.params)
         sim.run(0.2)
     assert -sim.pos[2] == pytest.approx(11.0, abs=0.05)
 
 
-def test_follow_offset_geometry():
-    assert follow_offset_ne(0.0, 180.0, 8.0) == pytest.approx((-8.0, 0.0))
-    assert follow_offset_ne(math.pi / 2, 180.0, 8.0) == pytest.approx((0.0, -8.0))
-    assert follow_offset_ne(0.0, 90.0, 2.0) == pytest.approx((0.0, 2.0))
+def test_a_target_turning_back_swings_the_vehicle_round_it_at_flw_tgt_max_vel():
+    cmd, sim, w = following()
+    w.walk(20.0)                               # east: the vehicle 8 m west of the target
+    w.n0, w.e0 = w.where()
+    w.t0_us, w.ve = sim.t_us, -1.5             # turns back west: the vehicle must end up east of it
+    closest, bearings = [], [cmd.follow.bearing_rad]
+    for _ in range(150):
+        w.send()
+        sim.run(0.2)
+        tn, te = w.where()
+        closest.append(math.hypot(sim.pos[0] - tn, sim.pos[1] - te))
+        bearings.append(cmd.follow.bearing_rad)
+    tn, te = w.where()
+    assert (sim.pos[0] - tn, sim.pos[1] - te) == pytest.approx((0.0, 8.0), abs=0.35)
+    assert min(closest) > 3.5                  # round the target (braking from 1.5 m/s), never through it
+    # half a turn on the 8 m circle at FLW_TGT_MAX_VEL 5 m/s: pi * 8 / 5 = 5 s, not at once
+    steps = [abs(math.remainder(b - a, 2 * math.pi)) for a, b in zip(bearings, bearings[1:])]
+    assert max(steps) == pytest.approx(5.0 / 8.0 * 0.2, rel=0.05)
+    assert sum(steps) == pytest.approx(math.pi, abs=0.05)
+
+
+def test_flw_tgt_rs_smooths_noisy_fixes():
+    import random
+    spread = {}
+    for rs in (0.0, 0.8):
+        cmd, sim = airborne(5.0, FLW_TGT_RS=rs)
+        rnd = random.Random(3)
+        cmd.set_mode(NavState.FOLLOW)
+        goals = []
+        for k in range(100):                   # a still target, its fixes 1 m noisy
+            lat, lon = ll(20.0 + rnd.gauss(0, 1.0), rnd.gauss(0, 1.0))
+            cmd.follow.input(TargetFix(lat, lon, ALT0, (0.0, 0.0, 0.0)), sim.t_us, cmd.est, cmd.params)
+            sim.run(0.2)
+            goals.append(cmd.follow.pos_ne)
+        n = [g[0] for g in goals[20:]]
+        spread[rs] = max(n) - min(n)
+    assert spread[0.8] < 0.5 * spread[0.0]
+
+
+def test_the_lead_is_the_references_own_lag():
+    # pre-reference v / 2a plus the filter's 2 / w (w = 4 rad/s): at 2 m/s and 2 m/s^2, 0.5 + 0.5 s
+    assert reference_lead_s(2.0, 2.0) == pytest.approx(1.0)
