@@ -84,3 +84,59 @@ def test_pymavlink_target_at_5_hz_is_followed_8_m_behind_8_m_up_then_lost_and_he
     moved = math.dist(geodetic_to_ned(a.lat * 1e-7, a.lon * 1e-7, 0, home)[:2],
                       geodetic_to_ned(b.lat * 1e-7, b.lon * 1e-7, 0, home)[:2])
     assert moved < 0.3 and hb.custom_mode == FOLLOW       # holding, still following mode
+
+
+# ---- MAVSDK's follow_me plugin (4.x native binding) ------------------------------------------
+
+async def mavsdk_follow_me(api_port):
+    import asyncio
+    import time
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.follow_me import FollowMeAsync
+    from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
+    from mavsdk.plugins.follow_me import Config, TargetLocation
+    from tests.e2e.test_gcs_mavsdk import first
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as m:
+        await m.add_any_connection(f"udpin://0.0.0.0:{api_port}")
+        system = await m.first_autopilot(timeout_s=30.0)
+        assert system is not None, "no autopilot discovered"
+        tel, act, fm = TelemetryAsync(system), ActionAsync(system), FollowMeAsync(system)
+        await first(tel.subscribe_health_all_ok(), bool, 60)
+        await fm.set_config(Config(follow_height_m=10.0, follow_distance_m=6.0, follow_angle_deg=180.0))
+        home = await first(tel.subscribe_home(), lambda h: h.latitude_deg == h.latitude_deg, 20)
+        origin = (home.latitude_deg, home.longitude_deg, home.absolute_altitude_m)
+        await act.arm()
+        await act.takeoff()
+        await first(tel.subscribe_position(), lambda p: p.relative_altitude_m > 2.0, 60)
+        await fm.start()
+        mode = await first(tel.subscribe_flight_mode(), lambda f: f == FlightMode.FOLLOW_ME, 10)
+        t0 = time.monotonic()
+        while (t := time.monotonic() - t0) < 22.0:      # a phone walking east at 1.5 m/s, 5 Hz
+            lat, lon, _ = ned_to_geodetic(START_NE[0], START_NE[1] + SPEED_M_S * t, 0.0, origin)
+            await fm.set_target_location(TargetLocation(lat, lon, origin[2], 0.0, SPEED_M_S, 0.0))
+            await asyncio.sleep(0.2)
+        p = await first(tel.subscribe_position(), lambda p: True, 5)
+        target = (START_NE[0], START_NE[1] + SPEED_M_S * (time.monotonic() - t0))
+        await fm.stop()
+        after = await first(tel.subscribe_flight_mode(), lambda f: f != FlightMode.FOLLOW_ME, 10)
+        await act.land()
+        await first(tel.subscribe_armed(), lambda armed: not armed, 60)
+        n, e, _ = geodetic_to_ned(p.latitude_deg, p.longitude_deg, 0.0, origin)
+        return mode, after, (target[0] - n, target[1] - e), p.relative_altitude_m
+
+
+@pytest.mark.slow
+def test_mavsdk_follow_me_sets_the_distance_and_height_and_follows(tmp_path):
+    pytest.importorskip("mavsdk.asyncio", reason="pip install mavsdk (the 4.x native binding)")
+    import asyncio
+    from mavsdk.asyncio.plugins.telemetry import FlightMode
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed="1")     # MAVSDK's target moves on the wall clock
+    try:
+        mode, after, rel, height = asyncio.run(asyncio.wait_for(mavsdk_follow_me(run.api_port), 150))
+    finally:
+        run.stop()
+    assert mode == FlightMode.FOLLOW_ME and after == FlightMode.HOLD    # AUTO.FOLLOW_TARGET, then AUTO.LOITER
+    assert rel == pytest.approx((0.0, 6.0), abs=1.0)       # FLW_TGT_DST 6 m behind, set by set_config
+    assert height == pytest.approx(10.0, abs=0.5)           # FLW_TGT_HT 10 m
