@@ -198,36 +198,59 @@ def test_mavproxy_fence_and_rally_load_and_list(tmp_path):
                             cwd=tmp_path, env={**os.environ, "PYTHONUNBUFFERED": "1"})
     out: list[str] = []
     threading.Thread(target=lambda: out.extend(proc.stdout), daemon=True).start()
-    wanted = [re.compile(r"Got MISSION_ACK: TYPE_FENCE: ACCEPTED"),
-              re.compile(r"Got MISSION_ACK: TYPE_RALLY: ACCEPTED"),
-              re.compile(r"Saved 5 fence items|Requesting 5 fence items"),
-              re.compile(r"Saved 2 rally items|Requesting 2 rally items")]
+    # `load` answers "Sent all N", `list` downloads them and saves what it got ("Saved N ... to FILE")
+    wanted = [re.compile(r"Sent all 5 fence items"), re.compile(r"Sent all 2 rally items"),
+              re.compile(r"Saved 5 fence items to (\S+)"), re.compile(r"Saved 2 rally items to (\S+)")]
     try:
         api.wait_heartbeat(timeout_s=30)
         deadline = time.monotonic() + 40
         while time.monotonic() < deadline and not all(w.search("".join(out)) for w in wanted):
             time.sleep(0.2)
+        stop(proc)                  # its `repeat`ed lists would meet our download mid-transfer
         fence = download(api, M.MAV_MISSION_TYPE_FENCE)
         rally = download(api, M.MAV_MISSION_TYPE_RALLY)
     finally:
-        proc.send_signal(2)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop(proc)
         api.close()
         run.stop()
     text = "".join(out)
     for w in wanted:
         assert w.search(text), (w.pattern, text[-3000:])
+    # what MAVProxy listed (and saved) is what it loaded, item for item
+    for regex, sent in ((wanted[2], fence_file), (wanted[3], rally_file)):
+        listed = Path(regex.search(text).group(1)).read_text().splitlines()[1:]
+        def values(rows):               # frame command p1..p4 lat lon alt autocontinue; it writes 6 decimals
+            return [[float(v) for v in row.split()[2:]] for row in rows]
+        got, loaded = values(listed), values(sent.read_text().splitlines()[1:])
+        assert len(got) == len(loaded) and all(g == pytest.approx(w, abs=1e-6) for g, w in zip(got, loaded))
     assert [(i.command, i.param1, i.x, i.y) for i in fence] == \
         [(r[1], r[2], round(r[3] * 1e7), round(r[4] * 1e7)) for r in FENCE_ROWS]
     assert [(i.command, i.x, i.y, i.z) for i in rally] == \
         [(r[1], round(r[3] * 1e7), round(r[4] * 1e7), r[5]) for r in RALLY_ROWS]
 
 
-def download(api, mission_type, timeout_s=10.0):
-    """The vehicle's items of one mission type, by pymavlink on the API link."""
+def stop(proc):
+    if proc.poll() is None:
+        proc.send_signal(2)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def download(api, mission_type, tries=3):
+    """The vehicle's items of one mission type, by pymavlink on the API link; a transfer the
+    vehicle still has open with MAVProxy is waited out by asking again."""
+    from gcs_tools.link import LinkTimeout
+    for k in range(tries):
+        try:
+            return download_once(api, mission_type)
+        except LinkTimeout:
+            if k == tries - 1:
+                raise
+
+
+def download_once(api, mission_type, timeout_s=5.0):
     from tests.ground_station import M
     api.conn.mav.mission_request_list_send(api.target, 1, mission_type)
     count = api.wait(lambda m: m.mission_type == mission_type, "MISSION_COUNT", timeout_s, "MISSION_COUNT").count
