@@ -21,10 +21,10 @@ from pathlib import Path
 from . import mission_client, mission_files
 from .link import Link, LinkError, M
 from .sitl import Fleet, SitlError
+from .flight_run import CRASH_TILT_DEG, close_flight, open_fleet, write_report
 from .sitl_cli import add_fleet_args, fleet_options
 
 MS_ACTIVE, MS_COMPLETE = 3, 5                     # MISSION_CURRENT.mission_state
-CRASH_TILT_DEG = 75.0                             # beyond this the vehicle is lost
 CRASH_IMPACT_M_S = 3.0                            # truth vertical speed at touchdown
 FAILURE_KINDS = ("link-loss", "geofence", "battery")
 
@@ -283,35 +283,6 @@ def run_fly(args) -> int:
     if error:
         err(error)                  # the last line a CI log shows is the reason
     return code
-
-
-def open_fleet(opts, *, in_process: bool, echo: bool, fleet_class=Fleet) -> Fleet:
-    """The vehicles of one flight: processes (``fleet_class``) or ``--in-process``."""
-    if in_process:
-        from .inprocess_fleet import InProcessFleet
-        return InProcessFleet(opts, echo=echo)
-    return fleet_class(opts, echo=echo)
-
-
-def close_flight(rec, link, fleet) -> None:
-    """Stop the recorder and the link (either may not have started), then the vehicles."""
-    if rec is not None:
-        rec.stop()
-    if link is not None:
-        link.close()
-    fleet.stop()
-
-
-def write_report(tlog: Path, out_dir: Path, say, err) -> None:
-    try:
-        from .report import make_report
-        rep = make_report(tlog, out_dir)
-    except Exception as exc:       # the flight's verdict stands; say why the report is missing
-        err(f"report not written: {exc}")
-        return
-    from .metrics import format_table
-    print("\n" + format_table(rep.table) + "\n", flush=True)
-    say(f"plots and report: {rep.html}")
 
 
 def register(sub) -> None:

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from ..link import Link, LinkError
-from ..fly import close_flight, open_fleet
+from ..flight_run import close_flight, open_fleet
 from ..sitl import SitlError
 from ..sitl_cli import fleet_options
 from . import scenario as scn
@@ -68,7 +68,7 @@ def run_fly_scenario(args) -> int:
     finally:
         close_flight(rec, link, fleet)
     if rec is not None and tlog.exists() and not args.no_report:
-        from ..fly import write_report
+        from ..flight_run import write_report
         write_report(tlog, workdir / "report", say, err)
     if not error and tlog.exists():
         from ..tlog_reader import load

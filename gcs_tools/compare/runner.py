@@ -25,7 +25,7 @@ from pathlib import Path
 
 from quadsitl_common.controllers import controller_settings
 
-from ..fly import CRASH_TILT_DEG, close_flight, open_fleet
+from ..flight_run import CRASH_TILT_DEG, close_flight, open_fleet
 from ..link import Link, LinkError, M
 from ..sitl import Fleet, FleetOptions, SitlError, free_udp_port
 from .scenario import Scenario
