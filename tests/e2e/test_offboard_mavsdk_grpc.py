@@ -9,12 +9,33 @@ import math
 import pytest
 
 from tests.e2e.sitl_run import Sitl
-from tests.e2e.test_gcs_mavsdk import free_tcp_port, mavsdk_server_or_skip
 
-pytestmark = [pytest.mark.e2e, pytest.mark.slow,
+pytestmark = [pytest.mark.e2e,                      # ~17 s at --speed 4: not marked slow
               pytest.mark.filterwarnings("ignore::DeprecationWarning")]    # mavsdk_grpc's importlib.resources
 
 SPEED = 4
+
+
+def free_tcp_port():
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def mavsdk_server_or_skip():
+    """Skip unless mavsdk_grpc imports and its bundled mavsdk_server runs (`--help`); kept here, not
+    imported from test_gcs_mavsdk, which skips whole when the native 4.x binding is absent."""
+    import subprocess
+    from pathlib import Path
+    grpc_pkg = pytest.importorskip("mavsdk_grpc", reason="pip install mavsdk-grpc (classic gRPC MAVSDK-Python)")
+    server = Path(grpc_pkg.__file__).parent / "bin" / "mavsdk_server"
+    if not server.is_file():
+        pytest.skip(f"no bundled mavsdk_server at {server}")
+    try:
+        subprocess.run([str(server), "--help"], capture_output=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        pytest.skip(f"mavsdk_server does not start: {exc}")
 
 
 async def first(stream, predicate, timeout_s):
@@ -131,6 +152,7 @@ def test_mavsdk_grpc_offboard_position_square_velocity_ned_velocity_body_then_la
         asyncio.run(asyncio.wait_for(fly(run.api_port, log), 180))
     finally:
         run.stop()
+    print(*log, sep="\n")
     entries = {e[0]: e for e in log}
     assert entries["active"][1] is True and entries["active after stop"][1] is False, log
     corners = [e for e in log if e[0] == "corner"]
