@@ -69,7 +69,7 @@ class CascadeLaw:
     """What the cascade laws (ISMC/SMC, the linear cascades) share: the armed switch (disarming
     resets every state, ``reset`` is the law's) and no use for per-pack voltages."""
 
-    holds_attitude = False            # no programmed-attitude mode (ALTCTL): position only
+    holds_attitude = True             # Reference.attitude_rad: the inner loop holds it (tilt.held_tilt)
     _armed = False
 
     @property

@@ -53,10 +53,22 @@ def entry_problem(i: int, e: GainEntry) -> str | None:
 def nearest_entry(entries: Sequence[GainEntry], flat: Sequence[FlatEntry], ref: Reference) -> int:
     """Index of the entry for this reference: among the entries of the reference's mode, the
     one whose x_eq is nearest in its sched states; an entry without sched states applies
-    everywhere and is the fallback, flown only when its mode has no scheduled entry.
+    everywhere and is the fallback, flown only when its mode has no scheduled entry. A held
+    attitude with no attitude6 entry is flown by the position entry nearest the reference
+    (``ScheduledStateFeedback`` holds the attitude with it).
 
     Raises ValueError when the reference's mode has no entry."""
     attitude = ref.attitude_rad is not None
+    best = _nearest(entries, flat, ref, attitude)
+    if best is None and attitude:
+        best = _nearest(entries, flat, ref, False)
+    if best is None:
+        raise ValueError("no attitude6 entry in the gain table for attitude hold" if attitude
+                         else "no full12 entry in the gain table for position control")
+    return best
+
+
+def _nearest(entries, flat, ref: Reference, attitude: bool) -> int | None:
     if attitude:
         target = (*ref.attitude_rad, 0.0, 0.0, 0.0)
     else:
@@ -75,9 +87,4 @@ def nearest_entry(entries: Sequence[GainEntry], flat: Sequence[FlatEntry], ref: 
             d += (wrap_pi(dv) if (attitude and s <= 2) or (not attitude and s == 5) else dv) ** 2
         if d < best_d:
             best, best_d = i, d
-    if best is None:
-        best = fallback
-    if best is None:
-        raise ValueError("no attitude6 entry in the gain table for attitude hold" if attitude
-                         else "no full12 entry in the gain table for position control")
-    return best
+    return fallback if best is None else best

@@ -48,6 +48,11 @@ Desired-angle derivatives (the inner loop needs phi_d', theta_d', seed L1675):
 phi_d'' = theta_d'' = 0. ``"zero"`` takes them all as zero (the inner loop then damps
 the absolute rate). psi_d' is the reference yaw rate, psi_d'' = 0.
 
+Attitude hold (``Reference.attitude_rad``: ALTCTL, attitude offboard): (phi_d, theta_d, psi_d)
+are the asked ones (``tilt.held_tilt``, roll and pitch at most 30 deg) instead of the outer loop's;
+the D surface still holds the reference altitude (u1 = m u_z / (cos phi cos theta)); the N and E
+surfaces are not flown and their integrals are held at zero.
+
 Integrators and limits: the position error is limited (horizontal norm to
 ``max_pos_err_m``, vertical to ``max_alt_err_m``), as in ``StateFeedback``, so a far
 waypoint gives a cruise on the surface at |e'| = 2 lambda e_max instead of an
@@ -74,7 +79,7 @@ from .allocation import PlusAllocator
 from .common import (CascadeLaw, ControlOutput, ErrorLimits, all_finite, check_cascade_args,
                      get_switching)
 from .siso import SampleClock
-from .tilt import TiltLimits, collective_n, desired_tilt, euler_rates
+from .tilt import HOLD_TILT_RAD, TiltLimits, collective_n, desired_tilt, euler_rates, held_tilt
 
 __all__ = ["DesiredRateFilter", "Ismc", "SampleClock", "SlidingSurfaces", "TiltLimits"]
 
@@ -194,6 +199,7 @@ class Ismc(CascadeLaw):
                                         att_int_limit_rad_s, self.integral)
         self.drag_per_kg = drag_n_s_m / model.mass_kg          # 1/s
         self.tilt = TiltLimits.from_tilt(max_tilt_rad, model.g)
+        self.hold_tilt = TiltLimits.from_tilt(max(max_tilt_rad, HOLD_TILT_RAD), model.g)
         self.limits = ErrorLimits(max_pos_err_m, max_alt_err_m, max_yaw_err_rad)
         self.rate_filter = DesiredRateFilter(desired_rates, desired_rate_tau_s)
         self.clock = SampleClock(dt_nominal_s, dt_max_s)
@@ -226,7 +232,8 @@ class Ismc(CascadeLaw):
         if not (all_finite(pos) and all_finite(vel) and all_finite(est.euler_rad)
                 and all_finite(est.rates_frd_rad_s) and all_finite(ref.pos_ned_m)
                 and all_finite(ref.vel_ned_m_s) and all_finite(ref.accel_ned_m_s2)
-                and math.isfinite(ref.yaw_rad) and math.isfinite(ref.yaw_rate_rad_s)):
+                and math.isfinite(ref.yaw_rad) and math.isfinite(ref.yaw_rate_rad_s)
+                and (ref.attitude_rad is None or all_finite(ref.attitude_rad))):
             self.fault_count += 1
             return ControlOutput(self.alloc.hover_volts, False, True)
 
@@ -246,7 +253,11 @@ class Ismc(CascadeLaw):
         v_free = -limits.max_alt_err_m <= e[2] <= limits.max_alt_err_m
         if not v_free:
             e[2] = limits.max_alt_err_m if e[2] > 0.0 else -limits.max_alt_err_m
+        held = ref.attitude_rad
         ip = self.int_pos
+        if held is not None:            # attitude hold: the horizontal loops are not flown
+            h_free = False
+            ip[0] = ip[1] = 0.0
         lim = surf.int_limit
         integral = self.integral
         drag = self.drag_per_kg
@@ -267,8 +278,12 @@ class Ismc(CascadeLaw):
         self.s_pos = (s_out[0], s_out[1], s_out[2])
 
         # ---- desired roll/pitch (eq. 5.76-5.78, heading frame, Z-Y-X)
-        phi_d, theta_d, uz = desired_tilt(acc[0], acc[1], acc[2], psi, g, tilt)
-        psi_d = ref.yaw_rad
+        if held is None:
+            phi_d, theta_d, uz = desired_tilt(acc[0], acc[1], acc[2], psi, g, tilt)
+            psi_d = ref.yaw_rad
+        else:
+            phi_d, theta_d, psi_d, uz = held_tilt(held, acc[2], g, tilt)
+            tilt = self.hold_tilt
         dphi_d, dtheta_d = self.rate_filter.update(phi_d, theta_d, dt)
         self.desired_euler = (phi_d, theta_d, psi_d)
 

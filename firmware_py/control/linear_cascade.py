@@ -16,6 +16,11 @@ wrapped and limited to ``max_yaw_err_rad``. The inner loop's reference rate is t
 outer loop's output is not differentiated; the ISMC's "zero" mode); the sampled cascade that
 results is what ``design.seed000.cascade_problem`` checks.
 
+Attitude hold (``Reference.attitude_rad``: ALTCTL, attitude offboard): the inner loop tracks the
+asked roll, pitch, yaw (``tilt.held_tilt``, at most 30 deg), the vertical compensator still holds
+the reference altitude (u1 = m u_z / (cos phi cos theta)), the horizontal compensators are reset
+and not flown, the tracking feed-forward is off.
+
 ``tracking`` (sec. 5.1.4, "the second variant": the reference through the inverse of the
 linearised plant added to the compensator output): v += r'' + (c / m) r' (the airframe's linear
 drag at the reference velocity: the seed's model has none), and tau += I angle_ff'', angle_ff the
@@ -46,7 +51,8 @@ from .common import CascadeLaw, ControlOutput, ErrorLimits, all_finite, check_ca
 from .design.seed000 import CascadeDesign
 from .disturbance_observer import DisturbanceObserver
 from .siso import SampleClock, SisoSection
-from .tilt import TiltLimits, collective_n, desired_tilt, euler_rates, thrust_accel_ned
+from .tilt import (HOLD_TILT_RAD, TiltLimits, collective_n, desired_tilt, euler_rates, held_tilt,
+                   thrust_accel_ned)
 
 DEG = math.pi / 180.0
 
@@ -118,6 +124,7 @@ class LinearCascade(CascadeLaw):
                          else DisturbanceObserver(observer_rad_s, observer_limit_m_s2))
         self.ff = FeedForwardAttitude(ff_tau_s)
         self.tilt = TiltLimits.from_tilt(max_tilt_rad, model.g)
+        self.hold_tilt = TiltLimits.from_tilt(max(max_tilt_rad, HOLD_TILT_RAD), model.g)
         self.limits = ErrorLimits(max_pos_err_m, max_alt_err_m, max_yaw_err_rad)
         self.clock = SampleClock(dt_nominal_s, dt_max_s)
         self.fault_count = 0
@@ -154,7 +161,8 @@ class LinearCascade(CascadeLaw):
         if not (all_finite(pos) and all_finite(vel) and all_finite(est.euler_rad)
                 and all_finite(est.rates_frd_rad_s) and all_finite(ref.pos_ned_m)
                 and all_finite(ref.vel_ned_m_s) and all_finite(ref.accel_ned_m_s2)
-                and math.isfinite(ref.yaw_rad) and math.isfinite(ref.yaw_rate_rad_s)):
+                and math.isfinite(ref.yaw_rad) and math.isfinite(ref.yaw_rate_rad_s)
+                and (ref.attitude_rad is None or all_finite(ref.attitude_rad))):
             self.fault_count += 1
             return ControlOutput(self.alloc.hover_volts, False, True)
 
@@ -175,9 +183,15 @@ class LinearCascade(CascadeLaw):
         if not v_free:
             e[2] = limits.max_alt_err_m if e[2] > 0.0 else -limits.max_alt_err_m
         sec = self.pos
-        acc = [sec[0].update(e[0], rv[0] - vel[0], dt, h_free),
-               sec[1].update(e[1], rv[1] - vel[1], dt, h_free),
-               sec[2].update(e[2], rv[2] - vel[2], dt, v_free)]
+        held = ref.attitude_rad
+        if held is None:
+            acc = [sec[0].update(e[0], rv[0] - vel[0], dt, h_free),
+                   sec[1].update(e[1], rv[1] - vel[1], dt, h_free),
+                   sec[2].update(e[2], rv[2] - vel[2], dt, v_free)]
+        else:                               # attitude hold: the horizontal loops are not flown
+            sec[0].reset()
+            sec[1].reset()
+            acc = [0.0, 0.0, sec[2].update(e[2], rv[2] - vel[2], dt, v_free)]
         if self.tracking:                   # the inverse of the plant: r'' + drag at r'
             for j in range(3):
                 acc[j] += ra[j] + drag * rv[j]
@@ -189,8 +203,13 @@ class LinearCascade(CascadeLaw):
             acc[0] -= d[0]
             acc[1] -= d[1]
             acc[2] -= d[2]
-        phi_d, theta_d, uz = desired_tilt(acc[0], acc[1], acc[2], psi, g, self.tilt)
-        psi_d = ref.yaw_rad
+        tilt = self.tilt
+        if held is None:
+            phi_d, theta_d, uz = desired_tilt(acc[0], acc[1], acc[2], psi, g, tilt)
+            psi_d = ref.yaw_rad
+        else:
+            phi_d, theta_d, psi_d, uz = held_tilt(held, acc[2], g, tilt)
+            tilt = self.hold_tilt
         self.desired_euler = (phi_d, theta_d, psi_d)
 
         # ---- inner loop: tau = I C_att[e_angle] - gyroscopic terms (eq. 5.90-5.92 style)
@@ -199,13 +218,15 @@ class LinearCascade(CascadeLaw):
         yaw_free = -limits.max_yaw_err_rad <= epsi <= limits.max_yaw_err_rad
         if not yaw_free:
             epsi = limits.max_yaw_err_rad if epsi > 0.0 else -limits.max_yaw_err_rad
-        if self.tracking:
+        if self.tracking and held is None:
             ff = self.ff
             phi_ff, theta_ff, _ = desired_tilt(ra[0] + drag * rv[0], ra[1] + drag * rv[1],
                                                ra[2] + drag * rv[2], psi_d, g, self.tilt)
             ff.update(phi_ff, theta_ff, dt)
             rate_ff, acc_ff = ff.rate, ff.acc
         else:
+            if held is not None:
+                self.ff.reset()          # a return to position tracking starts it afresh
             rate_ff = acc_ff = (0.0, 0.0)
         sec = self.att
         va0 = sec[0].update(phi_d - phi, rate_ff[0] - eul_rate[0], dt) + acc_ff[0]
@@ -215,7 +236,7 @@ class LinearCascade(CascadeLaw):
         tx = ixx * va0 - (iyy - izz) * q * r
         ty = iyy * va1 - (izz - ixx) * r * p
         tz = izz * va2 - (ixx - iyy) * p * q
-        thrust = collective_n(m, uz, math.cos(phi), math.cos(theta), self.tilt)
+        thrust = collective_n(m, uz, math.cos(phi), math.cos(theta), tilt)
         self.thrust_n = thrust
         self.torque_nm = (tx, ty, tz)
 

@@ -27,6 +27,11 @@ and the law of eq. 6.11 / 6.30 flies the entry of the current reference. Here:
   the reference attitude; the collective holds the reference altitude with a third-order
   vertical law (poles at -omega_z) on top of the tilt-compensated hover volts, since the
   6-state model has no altitude.
+* **Attitude hold with a position entry** (no attitude6 entry in the table): the same K about
+  the asked roll, pitch, yaw (each tilt at most 30 deg), the horizontal position and velocity
+  errors zero (the reference follows the vehicle horizontally), the vertical rows as usual on
+  top of the tilt-compensated hover volts; the N and E integrals of ``full12i`` held at zero.
+  attitude6 entries, where the table has them, are flown instead.
 * **Bar-Shalom** entries may be rescaled in flight by the per-motor packs (``pack_voltages``,
   m_i of eq. 6.44), when built with ``battery_weighting``: row i of the stored K is multiplied
   by m_i. The stored K already holds the M it was designed with (K = M B'P^-1), so for "M from
@@ -58,6 +63,7 @@ from .common import ControlOutput, ErrorLimits, all_finite
 from .design.entry import GainEntry
 from .gain_schedule import FlatEntry, entry_problem, flatten, nearest_entry
 from .gramian_plan import GramianPlanner, Plan
+from .tilt import HOLD_TILT_RAD
 
 DEFAULT_BLEND_S = 0.3
 DEFAULT_MAX_POS_ERR_M = 1.0
@@ -148,13 +154,15 @@ class ScheduledStateFeedback:
         self._plan: Plan | None = None
         self._m = [1.0, 1.0, 1.0, 1.0]
         self._last = None
+        self._held_mode = False                      # the last tick flew a held attitude
         self._saturated = False
         self.last_error: tuple[float, ...] = ()
 
     @property
     def holds_attitude(self) -> bool:
-        """Whether the table has attitude6 entries (ALTCTL, a programmed attitude)."""
-        return any(e.model == "attitude6" for e in self.entries)
+        """Whether the table can hold a programmed attitude (ALTCTL, attitude offboard): by its
+        attitude6 entries, or else by its position entries."""
+        return True             # the table is not empty and any entry can hold an attitude
 
     def pack_voltages(self, volts) -> None:
         """Per-motor pack voltages [V] (10 Hz): Bar-Shalom's m_i (eq. 6.44) when enabled."""
@@ -179,11 +187,12 @@ class ScheduledStateFeedback:
             self.fault_count += 1
             return ControlOutput(self._hover(), False, True)
         previous = None
-        if i != self.active and self._law(i, est, ref, commit=False) is None:
+        held = ref.attitude_rad is not None
+        if (i != self.active or held != self._held_mode) and self._law(i, est, ref, commit=False) is None:
             self.fault_count += 1               # non-finite input: no switch, no plan on it
             return ControlOutput(self._hover(), False, True)
         blend = self._blend
-        if i != self.active:
+        if i != self.active or held != self._held_mode:
             previous, bump, diff = self.active, 0.0, None
             if self.entries[i].method == "gramian":
                 # Fix (seed_runs): a Gramian entry starts a plan from the current state, so
@@ -200,8 +209,7 @@ class ScheduledStateFeedback:
                     diff = [a - b for a, b in zip(self._last, new)]
                     if blend.decay:
                         blend.offset = list(diff)     # replaces: _last already holds it
-            elif self.active is not None and \
-                    (self.entries[self.active].model == "attitude6") != (ref.attitude_rad is not None):
+            elif self.active is not None and held != self._held_mode:
                 # a change of mode (attitude hold <-> position): the old law has no meaning at
                 # the new reference, so the output is kept continuous from the last one sent
                 self._plan = None
@@ -224,6 +232,7 @@ class ScheduledStateFeedback:
             if diff is not None:
                 bump = float(max(abs(d) for d in diff))
             blend.bump_v = bump
+            self._held_mode = held
         out = self._law(i, est, ref)
         if out is None:
             self.fault_count += 1
@@ -291,6 +300,11 @@ class ScheduledStateFeedback:
         if not all_finite((pn, pe, pd, vn, ve, vd, phi, theta, psi, p, q, r, rn, re, rd,
                            vrn, vre, vrd, an, ae, ad, ref.yaw_rad, ref.yaw_rate_rad_s)):
             return None, None
+        held = ref.attitude_rad
+        if held is not None:        # attitude hold: nothing horizontal is held, see the docstring
+            if not all_finite(held):
+                return None, None
+            rn, re, vrn, vre, an, ae = pn, pe, vn, ve, 0.0, 0.0
         kd = self.drag_per_kg        # the thrust must also cancel the drag at the reference velocity
         an, ae, ad = an + kd * vrn, ae + kd * vre, ad + kd * vrd
         c, s = math.cos(psi), math.sin(psi)
@@ -304,7 +318,7 @@ class ScheduledStateFeedback:
         lim = limits.max_alt_err_m
         if abs(ed) > lim:
             ed, clamped = math.copysign(lim, ed), True
-        epsi = wrap_pi(psi - ref.yaw_rad)
+        epsi = wrap_pi(psi - (ref.yaw_rad if held is None else held[2]))
         lim = limits.max_yaw_err_rad
         if abs(epsi) > lim:
             epsi, clamped = math.copysign(lim, epsi), True
@@ -318,8 +332,14 @@ class ScheduledStateFeedback:
               epsi,
               c * dvn + s * dve - xe[6], -s * dvn + c * dve - xe[7], vd - vrd - xe[8],
               p - xe[9], q - xe[10], r - ref.yaw_rate_rad_s - xe[11]]
+        if held is not None:
+            lim = HOLD_TILT_RAD
+            dx[3] = phi - max(-lim, min(lim, held[0]))
+            dx[4] = theta - max(-lim, min(lim, held[1]))
         if self.entries[i].model == "full12i":
             it = self._integral
+            if held is not None:
+                it[0] = it[1] = 0.0
             if commit and not clamped and not self._saturated:
                 dt = self.dt_s
                 for k, err in enumerate((en, ee, ed, epsi)):
@@ -328,6 +348,10 @@ class ScheduledStateFeedback:
                     it[k] = -lim if v < -lim else lim if v > lim else v
             dx += [c * it[0] + s * it[1], -s * it[0] + c * it[1], it[2], it[3]]
         u0 = [u + ff * ad for u, ff in zip(flat.u_eq, self._ff_down)]
+        if held is not None:        # the tilted thrust's vertical share must still carry the weight
+            vft, share = self.model.volts_for_thrust, self.model.mass_kg * g / 4.0
+            tilt = max(math.cos(phi) * math.cos(theta), 0.5)
+            u0 = [u + vft(k, share / tilt) - vft(k, share) for k, u in enumerate(u0)]
         return dx, u0
 
     def _attitude_error(self, i: int, est: StateEstimate, ref: Reference, commit: bool):

@@ -8,11 +8,17 @@ c psi v_E (right); with u_z = g - v_D (the vertical specific thrust, kept in [0.
     u1 = m u_z / (cos phi cos theta)          (eq. 5.95 in NED)
 which inverts eq. 5.12 exactly; to first order it is the seed's theta = -a_x / g, phi = a_y / g.
 The horizontal demand is scaled down so the tilt stays within ``max_tilt_rad``.
+
+A held attitude (ALTCTL, attitude offboard: ``Reference.attitude_rad``) replaces the outer
+loop's roll and pitch by the asked ones, each limited to ``HOLD_TILT_RAD`` (``held_tilt``); the
+vertical loop still gives u_z, so the collective is the same u1 at the held tilt.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+HOLD_TILT_RAD = math.radians(30.0)      # a held attitude tilts at most this much (reference.py's)
 
 
 @dataclass(frozen=True)
@@ -47,6 +53,19 @@ def desired_tilt(acc_n: float, acc_e: float, acc_d: float, psi: float, g: float,
     theta_d = math.atan2(-a_f, uz)
     phi_d = math.atan2(a_r * math.cos(theta_d), uz)
     return phi_d, theta_d, uz
+
+
+def held_tilt(attitude_rad, acc_d: float, g: float, tilt: TiltLimits
+              ) -> tuple[float, float, float, float]:
+    """(phi_d, theta_d, psi_d, u_z) for a held attitude: roll and pitch as asked, each limited
+    to ``HOLD_TILT_RAD``; u_z from the vertical demand as in ``desired_tilt``."""
+    phi_d, theta_d, psi_d = attitude_rad
+    lim = HOLD_TILT_RAD
+    phi_d = -lim if phi_d < -lim else lim if phi_d > lim else phi_d
+    theta_d = -lim if theta_d < -lim else lim if theta_d > lim else theta_d
+    uz = g - acc_d
+    uz = tilt.uz_min if uz < tilt.uz_min else tilt.uz_max if uz > tilt.uz_max else uz
+    return phi_d, theta_d, psi_d, uz
 
 
 def collective_n(mass_kg: float, uz: float, cphi: float, cth: float, tilt: TiltLimits) -> float:

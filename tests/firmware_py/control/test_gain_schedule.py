@@ -20,8 +20,13 @@ def test_a_position_entry_away_from_psi_0_is_refused_it_is_flown_in_the_heading_
     assert entry_problem(0, GAINS) is None
 
 
-def test_a_reference_with_no_entry_of_its_mode_is_an_error():
+def test_a_held_attitude_without_attitude6_entries_is_flown_by_the_position_entry():
     hold = Reference((0.0, 0.0, -2.0), attitude_rad=(0.0, 0.0, 0.0))
-    with pytest.raises(ValueError, match="no attitude6 entry"):
-        nearest_entry([GAINS], [flatten(GAINS)], hold)
+    assert nearest_entry([GAINS], [flatten(GAINS)], hold) == 0
     assert nearest_entry([GAINS], [flatten(GAINS)], Reference((9.0, 9.0, -9.0))) == 0
+
+
+def test_a_reference_with_no_entry_that_can_fly_it_is_an_error():
+    att = design_table("attitude6", "dlqr", ["hover"], DEFAULT_MODEL)[0].entry
+    with pytest.raises(ValueError, match="no full12 entry"):
+        nearest_entry([att], [flatten(att)], Reference((0.0, 0.0, -2.0)))
