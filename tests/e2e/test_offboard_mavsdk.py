@@ -1,7 +1,9 @@
 """MAVSDK (4.x native binding) offboard against the real processes, the shapes of MAVSDK's own
 examples: arm, an initial setpoint, offboard.start() from the ground; position NED (a 5 m square at
 5 m), velocity NED (a leg north, then east), velocity body (forward, then a yaw); offboard.stop();
-land. The track is checked against LOCAL_POSITION_NED (MAVSDK's position_velocity_ned)."""
+land. The track is checked against LOCAL_POSITION_NED (MAVSDK's position_velocity_ned). And the
+attitude form (SET_ATTITUDE_TARGET) on a default vehicle (its one full12i gain entry holds it):
+-5 deg pitch for 2 s moves it north at the held altitude, then level, stop, land."""
 import asyncio
 import math
 
@@ -14,9 +16,10 @@ from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import OffboardAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
-from mavsdk.plugins.offboard import PositionNedYaw, VelocityBodyYawspeed, VelocityNedYaw  # noqa: E402
+from mavsdk.plugins.offboard import (Attitude, PositionNedYaw, VelocityBodyYawspeed,  # noqa: E402
+                                     VelocityNedYaw)
 
-pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+pytestmark = [pytest.mark.e2e]
 
 
 async def first(stream, predicate, timeout_s):
@@ -28,11 +31,16 @@ async def first(stream, predicate, timeout_s):
 
 
 class Track:
-    """The latest LOCAL_POSITION_NED and heading, kept by background subscriptions."""
+    """The latest LOCAL_POSITION_NED, heading and pitch, kept by background subscriptions."""
 
     def __init__(self, tel):
-        self.pos, self.yaw_deg = None, None
-        self.tasks = [asyncio.ensure_future(self._pos(tel)), asyncio.ensure_future(self._yaw(tel))]
+        self.pos, self.yaw_deg, self.pitch_deg = None, None, None
+        self.tasks = [asyncio.ensure_future(self._pos(tel)), asyncio.ensure_future(self._yaw(tel)),
+                      asyncio.ensure_future(self._pitch(tel))]
+
+    async def _pitch(self, tel):
+        async for a in tel.subscribe_attitude_euler():
+            self.pitch_deg = a.pitch_deg
 
     async def _pos(self, tel):
         async for pv in tel.subscribe_position_velocity_ned():
@@ -97,6 +105,7 @@ async def fly(api_port, log):
 SPEED = 4
 
 
+@pytest.mark.slow
 def test_mavsdk_offboard_position_square_velocity_ned_velocity_body_then_land(tmp_path):
     run = Sitl(tmp_path, firmware_args=["--wipe"], speed=str(SPEED))
     log = []
@@ -114,3 +123,55 @@ def test_mavsdk_offboard_position_square_velocity_ned_velocity_body_then_land(tm
     assert b1[0] - b0[0] > 1.5 and abs(b1[1] - b0[1]) < 1.0     # forward was north
     turned = (yaw1 - yaw0 + 540.0) % 360.0 - 180.0
     assert turned == pytest.approx(90.0, abs=35.0)              # 3 s at 30 deg/s
+
+
+async def fly_attitude(api_port, log):
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as m:
+        await m.add_any_connection(f"udpin://0.0.0.0:{api_port}")
+        system = await m.first_autopilot(timeout_s=30.0)
+        tel, act, off = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
+        await first(tel.subscribe_health_all_ok(), bool, 60)
+        track = Track(tel)
+        await act.arm()
+        await off.set_position_ned(PositionNedYaw(0.0, 0.0, -5.0, 0.0))
+        await off.start()
+        await track.until_near((0.0, 0.0, -5.0), 0.3, 30)
+        start = track.pos
+        # MAVSDK's attitude form (SET_ATTITUDE_TARGET): the thrust is not flown, the altitude is held
+        await off.set_attitude(Attitude(0.0, -5.0, 0.0, 0.5))
+        pitches = []
+        for _ in range(20):                                # 2 s, pitch sampled every 0.1 s
+            await asyncio.sleep(0.1 / SPEED)
+            pitches.append(track.pitch_deg)
+        held = track.pos
+        await off.set_attitude(Attitude(0.0, 0.0, 0.0, 0.5))
+        await asyncio.sleep(1.0 / SPEED)
+        log.append(("attitude", start, held, track.pos, pitches, track.pitch_deg))
+        await off.stop()
+        mode = await first(tel.subscribe_flight_mode(), lambda fm: fm.name != "OFFBOARD", 10)
+        log.append(("after stop", mode.name))
+        await act.land()
+        await first(tel.subscribe_armed(), lambda armed: not armed, 120)
+        for t in track.tasks:
+            t.cancel()
+    return log
+
+
+def test_mavsdk_offboard_attitude_pitch_moves_north_then_level_stop_land(tmp_path):
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed=str(SPEED))
+    log = []
+    try:
+        asyncio.run(asyncio.wait_for(fly_attitude(run.api_port, log), 120))
+    finally:
+        run.stop()
+    _, start, held, level, pitches, pitch_level = next(e for e in log if e[0] == "attitude")
+    # 2 s nose down 5 deg (reached in about 1 s): north, and still going north once level
+    # (nothing holds the horizontal position in attitude mode; measured 0.54 m, then 1.42 m)
+    assert held[0] - start[0] > 0.3
+    assert level[0] - held[0] > 0.3
+    assert abs(level[1] - start[1]) < 0.5
+    assert abs(held[2] - start[2]) < 0.5             # the altitude held
+    assert max(abs(p + 5.0) for p in pitches[10:]) < 1.5     # the second second at -5 deg
+    assert abs(pitch_level) < 1.5                    # then level
+    assert next(e for e in log if e[0] == "after stop")[1] == "HOLD"
