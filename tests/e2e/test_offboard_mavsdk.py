@@ -2,7 +2,7 @@
 examples: arm, an initial setpoint, offboard.start() from the ground; position NED (a 5 m square at
 5 m), velocity NED (a leg north, then east), velocity body (forward, then a yaw); offboard.stop();
 land. The track is checked against LOCAL_POSITION_NED (MAVSDK's position_velocity_ned). And the
-attitude form (SET_ATTITUDE_TARGET) on a default vehicle (its one full12i gain entry holds it):
+attitude form (SET_ATTITUDE_TARGET) with the default table's state feedback (one full12i entry, no attitude6), ISMC, PID:
 -5 deg pitch for 2 s moves it north at the held altitude, then level, stop, land."""
 import asyncio
 import math
@@ -15,6 +15,7 @@ pytest.importorskip("mavsdk.asyncio", reason="pip install mavsdk (the 4.x native
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import OffboardAsync  # noqa: E402
+from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 from mavsdk.plugins.offboard import (Attitude, PositionNedYaw, VelocityBodyYawspeed,  # noqa: E402
                                      VelocityNedYaw)
@@ -54,6 +55,16 @@ class Track:
         async def run():
             while self.pos is None or math.dist(self.pos, target) > tol_m:
                 await asyncio.sleep(0.05)
+        await asyncio.wait_for(run(), timeout_s)
+
+    async def until_settled(self, target, tol_m, for_s, timeout_s):
+        """Within tol_m of target for for_s (wall) without a break (a PID's climb overshoots)."""
+        async def run():
+            inside = 0.0
+            while inside < for_s:
+                await asyncio.sleep(0.05)
+                near = self.pos is not None and math.dist(self.pos, target) <= tol_m
+                inside = inside + 0.05 if near else 0.0
         await asyncio.wait_for(run(), timeout_s)
 
 
@@ -125,7 +136,7 @@ def test_mavsdk_offboard_position_square_velocity_ned_velocity_body_then_land(tm
     assert turned == pytest.approx(90.0, abs=35.0)              # 3 s at 30 deg/s
 
 
-async def fly_attitude(api_port, log):
+async def fly_attitude(api_port, log, ctrl_type):
     cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(cfg) as m:
         await m.add_any_connection(f"udpin://0.0.0.0:{api_port}")
@@ -133,10 +144,11 @@ async def fly_attitude(api_port, log):
         tel, act, off = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
         await first(tel.subscribe_health_all_ok(), bool, 60)
         track = Track(tel)
+        await ParamAsync(system).set_param_int("CTRL_TYPE", ctrl_type)    # the law built at arming
         await act.arm()
         await off.set_position_ned(PositionNedYaw(0.0, 0.0, -5.0, 0.0))
         await off.start()
-        await track.until_near((0.0, 0.0, -5.0), 0.3, 30)
+        await track.until_settled((0.0, 0.0, -5.0), 0.2, 1.0 / SPEED, 60)
         start = track.pos
         # MAVSDK's attitude form (SET_ATTITUDE_TARGET): the thrust is not flown, the altitude is held
         await off.set_attitude(Attitude(0.0, -5.0, 0.0, 0.5))
@@ -158,20 +170,21 @@ async def fly_attitude(api_port, log):
     return log
 
 
-def test_mavsdk_offboard_attitude_pitch_moves_north_then_level_stop_land(tmp_path):
+@pytest.mark.parametrize("ctrl_type", [0, 1, 5], ids=["lqi-default-table", "ismc", "pid"])
+def test_mavsdk_offboard_attitude_pitch_moves_north_then_level_stop_land(tmp_path, ctrl_type):
     run = Sitl(tmp_path, firmware_args=["--wipe"], speed=str(SPEED))
     log = []
     try:
-        asyncio.run(asyncio.wait_for(fly_attitude(run.api_port, log), 120))
+        asyncio.run(asyncio.wait_for(fly_attitude(run.api_port, log, ctrl_type), 120))
     finally:
         run.stop()
     _, start, held, level, pitches, pitch_level = next(e for e in log if e[0] == "attitude")
     # 2 s nose down 5 deg (reached in about 1 s): north, and still going north once level
-    # (nothing holds the horizontal position in attitude mode; measured 0.54 m, then 1.42 m)
+    # (nothing holds the horizontal position in attitude mode; LQI measured 0.54 m, then 0.88 m)
     assert held[0] - start[0] > 0.3
     assert level[0] - held[0] > 0.3
     assert abs(level[1] - start[1]) < 0.5
-    assert abs(held[2] - start[2]) < 0.5             # the altitude held
+    assert abs(held[2] + 5.0) < 0.4 and abs(level[2] + 5.0) < 0.4    # the altitude held
     assert max(abs(p + 5.0) for p in pitches[10:]) < 1.5     # the second second at -5 deg
     assert abs(pitch_level) < 1.5                    # then level
     assert next(e for e in log if e[0] == "after stop")[1] == "HOLD"
