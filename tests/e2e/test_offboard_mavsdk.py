@@ -2,8 +2,9 @@
 examples: arm, an initial setpoint, offboard.start() from the ground; position NED (a 5 m square at
 5 m), velocity NED (a leg north, then east), velocity body (forward, then a yaw); offboard.stop();
 land. The track is checked against LOCAL_POSITION_NED (MAVSDK's position_velocity_ned). And the
-attitude form (SET_ATTITUDE_TARGET) with the default table's state feedback (one full12i entry, no attitude6), ISMC, PID:
--5 deg pitch for 2 s moves it north at the held altitude, then level, stop, land."""
+attitude form (SET_ATTITUDE_TARGET), flown by the default table's state feedback (one full12i
+entry, no attitude6), the ISMC and the PID: -5 deg pitch for 2 s moves it north at the held
+altitude, then level, stop, land."""
 import asyncio
 import math
 
