@@ -88,3 +88,8 @@ class Reference:
     # attitude hold (seed 001 sec. 6.2): roll, pitch, yaw to hold [rad]; the altitude of
     # pos_ned_m is held by the collective, the horizontal position is not held
     attitude_rad: tuple[float, float, float] | None = None
+    # attitude offboard with a thrust (SET_ATTITUDE_TARGET): the collective [N] instead of the
+    # vertical loop; with body rates also, the inner loop tracks these FRD rates [rad/s] (no
+    # attitude error) with that collective
+    thrust_n: float | None = None
+    rates_frd_rad_s: tuple[float, float, float] | None = None

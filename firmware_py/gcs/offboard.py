@@ -12,9 +12,10 @@ Frames (PX4 takes LOCAL_NED and BODY_NED; the offset frames are taken here too, 
   in heading axes (kept like LOCAL_OFFSET_NED), velocity and acceleration as BODY_NED.
 - GLOBAL_INT (altitude AMSL), GLOBAL_RELATIVE_ALT_INT (above home); GLOBAL_TERRAIN_ALT_INT is
   refused (no terrain estimate; PX4 ignores it too without one). A global position is all or nothing.
-- SET_ATTITUDE_TARGET: a quaternion (tilt within 30 deg) held as ALTCTL holds one; the thrust is
-  not used (the collective holds the altitude) and body rates are refused: the laws hold
-  attitudes, not rates (the attitude6 gain entries).
+- SET_ATTITUDE_TARGET (PX4 handle_message_set_attitude_target): a quaternion (tilt within 30 deg)
+  held as ALTCTL holds one, or with ATTITUDE_IGNORE and a rate bit clear the body rates (an
+  ignored rate axis is 0); the thrust field (0..1) is the collective, NaN or THROTTLE_IGNORE:
+  the altitude is held instead; a thrust outside 0..1 or a non-finite rate is refused.
 A refused message changes nothing; why is said in a STATUSTEXT at most once a second per message.
 """
 from __future__ import annotations
@@ -47,6 +48,7 @@ ATT_RATE_BITS = (M.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | M.ATTITUDE_T
 ATT_IGNORE = M.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE
 ATT_KNOWN = ATT_RATE_BITS | ATT_IGNORE | M.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE | 32   # 32: THRUST_BODY_SET
 SAY_EVERY_US = 1_000_000
+MAX_RATE_RAD_S = 2.0 * math.pi   # a body rate beyond one turn a second is a unit error (deg/s sent)
 MAX_SPEED_M_S = 100.0       # a velocity or acceleration beyond this is a unit error, not a flight
 
 
@@ -157,10 +159,23 @@ class OffboardInput:
         mask = msg.type_mask
         if mask & ~ATT_KNOWN & 0xFF:
             raise Refused(f"type_mask bits {mask & ~ATT_KNOWN:#x} unknown")
+        thrust = None if mask & M.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE else float(msg.thrust)
+        if thrust is not None and math.isnan(thrust):
+            thrust = None                       # NaN: no thrust asked, the altitude is held
+        if thrust is not None and not 0.0 <= thrust <= 1.0:
+            raise Refused(f"thrust {thrust:g} outside 0..1")
+        if not self.commander.offboard.attitude_capable():
+            raise Refused("the controller cannot hold an attitude")
         if mask & ATT_IGNORE:
-            if (mask & ATT_RATE_BITS) != ATT_RATE_BITS:
-                raise Refused("body rates unsupported")
-            raise Refused("attitude ignored")
+            if (mask & ATT_RATE_BITS) == ATT_RATE_BITS:
+                raise Refused("attitude and body rates ignored")
+            rates = tuple(0.0 if mask & bit else float(getattr(msg, name)) for bit, name in zip(
+                (M.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE, M.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE,
+                 M.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE), ("body_roll_rate", "body_pitch_rate", "body_yaw_rate")))
+            if not all(math.isfinite(x) and abs(x) <= MAX_RATE_RAD_S for x in rates):
+                raise Refused(f"body rates {rates} not within {MAX_RATE_RAD_S:g} rad/s")
+            return Setpoint(now, type_mask=mask, frame=M.MAV_FRAME_BODY_FRD, attitude_rad=est.euler_rad,
+                            thrust=thrust, rates_frd_rad_s=rates)
         q = tuple(msg.q)
         norm = math.sqrt(sum(x * x for x in q)) if all(math.isfinite(x) for x in q) else math.nan
         if not 0.9 <= norm <= 1.1:
@@ -169,9 +184,8 @@ class OffboardInput:
         why = attitude_refusal(roll, pitch, yaw)
         if why:
             raise Refused(why)
-        if not self.commander.offboard.attitude_capable():
-            raise Refused("no attitude6 gain entries")
-        return Setpoint(now, type_mask=mask, frame=M.MAV_FRAME_BODY_FRD, attitude_rad=(roll, pitch, yaw))
+        return Setpoint(now, type_mask=mask, frame=M.MAV_FRAME_BODY_FRD, attitude_rad=(roll, pitch, yaw),
+                        thrust=thrust)
 
     def _check_position(self, pos, est) -> None:
         n, e, d = est.pos_ned_m

@@ -86,7 +86,7 @@ def hold(c, nav: NavState) -> CommandResult:
 def attitude_hold(c, roll_rad: float, pitch_rad: float, yaw_rad: float) -> CommandResult:
     """A programmed attitude at the present altitude (seed 001 sec. 6.2), as PX4's ALTCTL."""
     why = "not flying" if not c.flying else attitude_refusal(roll_rad, pitch_rad, yaw_rad) or \
-        (None if c.attitude_capable() else "no attitude6 gain entries")
+        (None if c.attitude_capable() else "the controller cannot hold an attitude")
     if why:
         return denied(f"attitude hold denied: {why}")
     if c.nav is not NavState.ALTCTL:

@@ -7,7 +7,7 @@
                           MPC_HOLD_DZ and PX4's expo (MPC_*_EXPO). Centred sticks hold the position.
                           ALTCTL (FlightTaskManualAltitude): roll/pitch stick = tilt up to
                           MPC_MAN_TILT_MAX (at most the attitude hold's 30 deg), throttle and yaw as
-                          in POSCTL; only where the law can hold an attitude (attitude6 gain entries).
+                          in POSCTL; only where the law can hold an attitude.
     stick arming          throttle low (< 10 %) and yaw right (> 90 %) held COM_RC_ARM_HYST, in a manual
                           mode, with the arm command's prearm checks; throttle low and yaw left on the
                           ground disarms (PX4 ManualControl::wantsArm / wantsDisarm).
@@ -237,7 +237,7 @@ class ManualControl:
         """ALTCTL by stick: refused with the reason where the law cannot hold an attitude or no
         joystick is sending (PX4: the mode requires manual control); entered level, heading kept."""
         why = None if c.attitude_capable() else \
-            "the controller cannot hold an attitude (no attitude6 gain entries)"
+            "the controller cannot hold an attitude"
         if why is None and not self.fresh(now_us, c.params):
             why = "no manual control input (MANUAL_CONTROL)"
         if why:

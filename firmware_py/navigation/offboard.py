@@ -26,18 +26,25 @@ one Reference (pos, vel, acc, yaw, yaw rate), so a setpoint becomes a consistent
   (and the attitude it asks for) has no step, and leaving OFFBOARD brakes from where it is;
 - yaw: a heading turns within MC_YAWRATE_MAX; a yaw rate alone moves the heading target at that
   rate (clipped); neither keeps the heading;
-- an attitude (SET_ATTITUDE_TARGET quaternion) is held as ALTCTL holds one (the attitude6 gain
-  entries): the altitude is held by the collective, so the thrust field is not used.
+- an attitude (SET_ATTITUDE_TARGET quaternion) is held as ALTCTL holds one. Its thrust field
+  (normalised 0..1, as PX4's mavlink_receiver reads it) is the collective, thrust_n = thrust /
+  MPC_THR_HOVER * VEH_MASS g (PX4 SITL hovers near MPC_THR_HOVER), flown open loop; the thrust
+  ignored (bit 64 or NaN): the altitude is held by the collective as in ALTCTL;
+- body rates (attitude ignored, rate bits not all ignored): the inner loop tracks the FRD rates
+  (no attitude error) with that thrust, as PX4's rate controller; the reference attitude follows
+  the vehicle's, so leaving OFFBOARD levels from where it is.
+With an open-loop thrust the vertical reference follows the vehicle too (an exit brakes there).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 from quadsitl_common.rotations import wrap_pi
 
 from ..messages import Reference, StateEstimate
+from ..model import GRAVITY_M_S2
 from .modes import CommandResult, NavState, Outcome
 from .reference import YAW_ACC_RAD_S2, ReferenceGenerator
 
@@ -59,6 +66,8 @@ class Setpoint:
     frame: int = 1                      # MAV_FRAME as received
     global_target: tuple | None = None  # (lat_int, lon_int, alt_m, frame) of a global setpoint
     attitude_rad: tuple | None = None   # (roll, pitch, yaw) of SET_ATTITUDE_TARGET
+    thrust: float | None = None         # its normalised thrust 0..1; None: hold the altitude
+    rates_frd_rad_s: tuple | None = None    # its body rates (attitude ignored)
 
     @property
     def full_position(self) -> bool:
@@ -72,6 +81,7 @@ class Offboard:
         self.attitude_capable = attitude_capable
         self.last: Setpoint | None = None
         self._lim = None                # ReferenceGenerator.Limits, refreshed at the navigator rate
+        self._n_per_thrust = 0.0        # VEH_MASS g / MPC_THR_HOVER [N], refreshed with _lim
 
     def receive(self, sp: Setpoint) -> None:
         self.last = sp
@@ -91,7 +101,7 @@ class Offboard:
         elif not self.streaming(c._last_us, loss_t):
             why = f"Offboard denied: no setpoints within COM_OF_LOSS_T {loss_t:g} s"
         elif self.last.attitude_rad is not None and not self.attitude_capable():
-            why = "Offboard denied: attitude setpoint, no attitude6 gain entries"
+            why = "Offboard denied: attitude setpoint, the controller cannot hold an attitude"
         if why:
             c.notify(4, why)
             return CommandResult(Outcome.DENIED, why)
@@ -100,13 +110,13 @@ class Offboard:
                 c._lift_off()
             c._leave_mission()
             c._land.stop()
-            self._lim = c.ref.limits(landing_slow=False)
+            self._refresh(c)
             c.nav = NavState.OFFBOARD
         return CommandResult(Outcome.ACCEPTED)
 
     def watch(self, c) -> None:
         """At the navigator rate in OFFBOARD: the limits, and the setpoint-loss failsafe (COM_OBL_RC_ACT)."""
-        self._lim = c.ref.limits(landing_slow=False)
+        self._refresh(c)
         loss_t = c.params.get("COM_OF_LOSS_T")
         if self.streaming(c._last_us, loss_t):
             return
@@ -121,13 +131,25 @@ class Offboard:
         else:
             c.hold(NavState.LOITER if act == 5 else NavState.POSCTL)
 
+    def _refresh(self, c) -> None:
+        self._lim = c.ref.limits(landing_slow=False)
+        p = c.params.get
+        self._n_per_thrust = p("VEH_MASS") * GRAVITY_M_S2 / p("MPC_THR_HOVER")
+
     # ------------------------------------------------------------------ every tick
     def step(self, ref: ReferenceGenerator, est: StateEstimate, dt: float) -> Reference:
         """This tick's Reference from the last setpoint (see the module docstring)."""
         sp, lim = self.last, self._lim or ref.limits(landing_slow=False)
         if sp.attitude_rad is not None:
-            ref.attitude_sp = sp.attitude_rad
-            return ref.step(est, dt, hold_attitude=True)
+            rates = sp.rates_frd_rad_s
+            ref.attitude_sp = est.euler_rad if rates is not None else sp.attitude_rad
+            out = ref.step(est, dt, hold_attitude=True)
+            if sp.thrust is None:
+                return out if rates is None else replace(out, rates_frd_rad_s=rates)
+            _follow_vertical(ref, est)
+            return replace(out, pos_ned_m=(out.pos_ned_m[0], out.pos_ned_m[1], est.pos_ned_m[2]),
+                           vel_ned_m_s=(out.vel_ned_m_s[0], out.vel_ned_m_s[1], est.vel_ned_m_s[2]),
+                           thrust_n=sp.thrust * self._n_per_thrust, rates_frd_rad_s=rates)
         if sp.yaw_rad is not None:
             ref.face(wrap_pi(sp.yaw_rad))
         elif sp.yaw_rate_rad_s is not None:
@@ -141,6 +163,16 @@ class Offboard:
         ref.target_ned = tuple(tr.pre_pos)
         ref.yaw.step(ref.yaw_sp, lim.yaw_rate_rad_s, YAW_ACC_RAD_S2, dt)
         return Reference(tr.pos, tr.vel, tr.acc, ref.yaw.yaw, ref.yaw.rate)
+
+
+def _follow_vertical(ref: ReferenceGenerator, est: StateEstimate) -> None:
+    """An open-loop thrust holds no altitude: the vertical reference is where the vehicle is."""
+    tr = ref.tracker
+    tr.pre_pos[2] = tr._pos[2] = est.pos_ned_m[2]
+    tr.pre_vel[2] = tr._vel[2] = est.vel_ned_m_s[2]
+    tr._acc[2] = 0.0
+    n, e, _ = ref.target_ned
+    ref.target_ned = (n, e, est.pos_ned_m[2])
 
 
 def _per_axis_step(tr, sp: Setpoint, path, dt: float) -> None:

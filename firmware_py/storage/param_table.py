@@ -194,8 +194,11 @@ TABLE: tuple[Param, ...] = (
        "higher less noise, more lag)"),
     _r("FLW_TGT_MAX_VEL", 116, 5.0, 0.0, 20.0, "m/s", "Follow target: top speed round the target when its "
        "course or FLW_TGT_FA changes"),
+    # SET_ATTITUDE_TARGET's thrust field (PX4 name and default; navigation/offboard.py)
+    _r("MPC_THR_HOVER", 117, 0.5, 0.1, 0.8, "norm", "Normalised thrust that hovers: an offboard thrust t "
+       "asks t / MPC_THR_HOVER times the weight"),
 )
-NEXT_KEY = 117
+NEXT_KEY = 118
 RETIRED_KEYS: frozenset[int] = frozenset({28, 29, 30, 31, 32, 33, 34})
 
 
