@@ -51,7 +51,10 @@ the absolute rate). psi_d' is the reference yaw rate, psi_d'' = 0.
 Attitude hold (``Reference.attitude_rad``: ALTCTL, attitude offboard): (phi_d, theta_d, psi_d)
 are the asked ones (``tilt.held_tilt``, roll and pitch at most 30 deg) instead of the outer loop's;
 the D surface still holds the reference altitude (u1 = m u_z / (cos phi cos theta)); the N and E
-surfaces are not flown and their integrals are held at zero.
+surfaces are not flown and their integrals are held at zero. With ``Reference.thrust_n`` (attitude
+offboard's thrust field) that collective is used as it is (PX4 flies it open loop) and the D surface
+is not flown either; with ``Reference.rates_frd_rad_s`` the inner surfaces act on the body-rate
+error alone (s = P - P_d ..., the attitude error and its integral zero), as PX4's rate controller.
 
 Integrators and limits: the position error is limited (horizontal norm to
 ``max_pos_err_m``, vertical to ``max_alt_err_m``), as in ``StateFeedback``, so a far
@@ -233,7 +236,9 @@ class Ismc(CascadeLaw):
                 and all_finite(est.rates_frd_rad_s) and all_finite(ref.pos_ned_m)
                 and all_finite(ref.vel_ned_m_s) and all_finite(ref.accel_ned_m_s2)
                 and math.isfinite(ref.yaw_rad) and math.isfinite(ref.yaw_rate_rad_s)
-                and (ref.attitude_rad is None or all_finite(ref.attitude_rad))):
+                and (ref.attitude_rad is None or all_finite(ref.attitude_rad))
+                and (ref.thrust_n is None or math.isfinite(ref.thrust_n))
+                and (ref.rates_frd_rad_s is None or all_finite(ref.rates_frd_rad_s))):
             self.fault_count += 1
             return ControlOutput(self.alloc.hover_volts, False, True)
 
@@ -296,12 +301,17 @@ class Ismc(CascadeLaw):
         ea = (phi - phi_d, theta - theta_d, epsi)
         dea = (eul_rate[0] - dphi_d, eul_rate[1] - dtheta_d, eul_rate[2] - ref.yaw_rate_rad_s)
         ia = self.int_att
+        rates = ref.rates_frd_rad_s
+        if rates is not None:       # body rates: the rate error only (attitude error and integral off)
+            ea, yaw_free = (0.0, 0.0, 0.0), False
+            dea = (p - rates[0], q - rates[1], r - rates[2])
+            ia[0] = ia[1] = ia[2] = 0.0
         surf = self.att
         lim = surf.int_limit
         va = [0.0, 0.0, 0.0]
         s_out = [0.0, 0.0, 0.0]
         for j in range(3):
-            if integral and (j < 2 or yaw_free):
+            if integral and (yaw_free if j == 2 or rates is not None else True):
                 i_j = ia[j] + ea[j] * dt
                 ia[j] = -lim if i_j < -lim else lim if i_j > lim else i_j
             a1, a0 = surf.a1[j], surf.a0[j]
@@ -313,7 +323,11 @@ class Ismc(CascadeLaw):
         tx = ixx * va[0] - (iyy - izz) * q * r
         ty = iyy * va[1] - (izz - ixx) * r * p
         tz = izz * va[2] - (ixx - iyy) * p * q
-        thrust = collective_n(self.model.mass_kg, uz, math.cos(phi), math.cos(theta), tilt)
+        thrust = ref.thrust_n
+        if thrust is None:
+            thrust = collective_n(self.model.mass_kg, uz, math.cos(phi), math.cos(theta), tilt)
+        else:                       # open loop: the altitude integral would only wind up
+            ip[2] = 0.0
         self.thrust_n = thrust
         self.torque_nm = (tx, ty, tz)
 

@@ -19,7 +19,10 @@ results is what ``design.seed000.cascade_problem`` checks.
 Attitude hold (``Reference.attitude_rad``: ALTCTL, attitude offboard): the inner loop tracks the
 asked roll, pitch, yaw (``tilt.held_tilt``, at most 30 deg), the vertical compensator still holds
 the reference altitude (u1 = m u_z / (cos phi cos theta)), the horizontal compensators are reset
-and not flown, the tracking feed-forward is off.
+and not flown, the tracking feed-forward is off. ``Reference.thrust_n`` (attitude offboard's thrust
+field): that collective as it is, the vertical compensator reset and not flown;
+``Reference.rates_frd_rad_s``: the attitude compensators act on the body-rate error alone (angle
+error 0, no integration), as PX4's rate controller.
 
 ``tracking`` (sec. 5.1.4, "the second variant": the reference through the inverse of the
 linearised plant added to the compensator output): v += r'' + (c / m) r' (the airframe's linear
@@ -162,7 +165,9 @@ class LinearCascade(CascadeLaw):
                 and all_finite(est.rates_frd_rad_s) and all_finite(ref.pos_ned_m)
                 and all_finite(ref.vel_ned_m_s) and all_finite(ref.accel_ned_m_s2)
                 and math.isfinite(ref.yaw_rad) and math.isfinite(ref.yaw_rate_rad_s)
-                and (ref.attitude_rad is None or all_finite(ref.attitude_rad))):
+                and (ref.attitude_rad is None or all_finite(ref.attitude_rad))
+                and (ref.thrust_n is None or math.isfinite(ref.thrust_n))
+                and (ref.rates_frd_rad_s is None or all_finite(ref.rates_frd_rad_s))):
             self.fault_count += 1
             return ControlOutput(self.alloc.hover_volts, False, True)
 
@@ -229,14 +234,24 @@ class LinearCascade(CascadeLaw):
                 self.ff.reset()          # a return to position tracking starts it afresh
             rate_ff = acc_ff = (0.0, 0.0)
         sec = self.att
-        va0 = sec[0].update(phi_d - phi, rate_ff[0] - eul_rate[0], dt) + acc_ff[0]
-        va1 = sec[1].update(theta_d - theta, rate_ff[1] - eul_rate[1], dt) + acc_ff[1]
-        va2 = sec[2].update(epsi, ref.yaw_rate_rad_s - eul_rate[2], dt, yaw_free)
+        rates = ref.rates_frd_rad_s
+        if rates is None:
+            va0 = sec[0].update(phi_d - phi, rate_ff[0] - eul_rate[0], dt) + acc_ff[0]
+            va1 = sec[1].update(theta_d - theta, rate_ff[1] - eul_rate[1], dt) + acc_ff[1]
+            va2 = sec[2].update(epsi, ref.yaw_rate_rad_s - eul_rate[2], dt, yaw_free)
+        else:                               # body rates: the rate error only
+            va0 = sec[0].update(0.0, rates[0] - p, dt, False)
+            va1 = sec[1].update(0.0, rates[1] - q, dt, False)
+            va2 = sec[2].update(0.0, rates[2] - r, dt, False)
         ixx, iyy, izz = self.model.inertia_kg_m2
         tx = ixx * va0 - (iyy - izz) * q * r
         ty = iyy * va1 - (izz - ixx) * r * p
         tz = izz * va2 - (ixx - iyy) * p * q
-        thrust = collective_n(m, uz, math.cos(phi), math.cos(theta), tilt)
+        thrust = ref.thrust_n
+        if thrust is None:
+            thrust = collective_n(m, uz, math.cos(phi), math.cos(theta), tilt)
+        else:                               # open loop: the altitude compensator would wind up
+            self.pos[2].reset()
         self.thrust_n = thrust
         self.torque_nm = (tx, ty, tz)
 

@@ -32,6 +32,7 @@ and the law of eq. 6.11 / 6.30 flies the entry of the current reference. Here:
   errors zero (the reference follows the vehicle horizontally), the vertical rows as usual on
   top of the tilt-compensated hover volts; the N and E integrals of ``full12i`` held at zero.
   attitude6 entries, where the table has them, are flown instead.
+* **Offboard thrust_n** open loop (as PX4), no vertical error; **rates_frd_rad_s**: the rate errors only.
 * **Bar-Shalom** entries may be rescaled in flight by the per-motor packs (``pack_voltages``,
   m_i of eq. 6.44), when built with ``battery_weighting``: row i of the stored K is multiplied
   by m_i. The stored K already holds the M it was designed with (K = M B'P^-1), so for "M from
@@ -336,10 +337,18 @@ class ScheduledStateFeedback:
             lim = HOLD_TILT_RAD
             dx[3] = phi - max(-lim, min(lim, held[0]))
             dx[4] = theta - max(-lim, min(lim, held[1]))
+            rr = ref.rates_frd_rad_s
+            if rr is not None:                      # body rates: the rate errors only
+                dx[3] = dx[4] = dx[5] = 0.0
+                dx[9], dx[10], dx[11] = p - rr[0] - xe[9], q - rr[1] - xe[10], r - rr[2] - xe[11]
+            if ref.thrust_n is not None:            # open-loop collective: no vertical error
+                dx[2] = dx[8] = 0.0
         if self.entries[i].model == "full12i":
             it = self._integral
             if held is not None:
                 it[0] = it[1] = 0.0
+                if ref.thrust_n is not None:        # (rates: the held yaw is the vehicle's)
+                    it[2] = 0.0
             if commit and not clamped and not self._saturated:
                 dt = self.dt_s
                 for k, err in enumerate((en, ee, ed, epsi)):
@@ -351,7 +360,8 @@ class ScheduledStateFeedback:
         if held is not None:        # the tilted thrust's vertical share must still carry the weight
             vft, share = self.model.volts_for_thrust, self.model.mass_kg * g / 4.0
             tilt = max(math.cos(phi) * math.cos(theta), 0.5)
-            u0 = [u + vft(k, share / tilt) - vft(k, share) for k, u in enumerate(u0)]
+            u0 = ([vft(k, ref.thrust_n / 4.0) for k in range(4)] if ref.thrust_n is not None else
+                  [u + vft(k, share / tilt) - vft(k, share) for k, u in enumerate(u0)])
         return dx, u0
 
     def _attitude_error(self, i: int, est: StateEstimate, ref: Reference, commit: bool):
@@ -362,6 +372,11 @@ class ScheduledStateFeedback:
         if not all_finite((phi, theta, psi, p, q, r, pr, tr, yr, pd, vd, rd)):
             return None, None
         dx = [phi - pr, theta - tr, wrap_pi(psi - yr), p, q, r]
+        rr = ref.rates_frd_rad_s
+        if rr is not None:          # body rates: the rate errors only
+            dx = [0.0, 0.0, 0.0, p - rr[0], q - rr[1], r - rr[2]]
+        if ref.thrust_n is not None:    # open-loop collective
+            return dx, [self.model.volts_for_thrust(k, ref.thrust_n / 4.0) for k in range(4)]
         # collective: hover volts for the tilted thrust, plus a vertical PID (poles at -omega)
         tilt = max(math.cos(phi) * math.cos(theta), 0.5)
         ez = pd - rd

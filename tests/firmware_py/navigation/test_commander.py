@@ -99,7 +99,7 @@ def test_attitude_hold_needs_attitude_entries_in_the_gain_table():
     cmd.takeoff(4.0)
     assert sim.run(30, until=lambda: cmd.nav is NavState.LOITER)
     r = cmd.attitude_hold(0.1, 0.0, 0.0)
-    assert r.outcome is Outcome.DENIED and "no attitude6" in r.reason
+    assert r.outcome is Outcome.DENIED and "cannot hold an attitude" in r.reason
 
 def test_leaving_attitude_hold_brakes_where_the_vehicle_is_not_where_it_started():
     cmd, sim = make()
