@@ -347,8 +347,8 @@ class ScheduledStateFeedback:
             it = self._integral
             if held is not None:
                 it[0] = it[1] = 0.0
-                if ref.thrust_n is not None:        # (rates: the held yaw is the vehicle's)
-                    it[2] = 0.0
+                it[2] = 0.0 if ref.thrust_n is not None else it[2]         # nothing to integrate
+                it[3] = 0.0 if ref.rates_frd_rad_s is not None else it[3]
             if commit and not clamped and not self._saturated:
                 dt = self.dt_s
                 for k, err in enumerate((en, ee, ed, epsi)):

@@ -108,3 +108,67 @@ def test_a_table_with_attitude6_entries_flies_them_for_a_held_attitude():
     assert law.choose(Reference(ALT_NED)) == 0
     assert ScheduledStateFeedback([LQI], DEFAULT_MODEL, dt_s=1 / 400).choose(
         Reference(ALT_NED, attitude_rad=(0.0, 0.0, 0.0))) == 0
+
+
+# ---------------------------------------------------------------- SET_ATTITUDE_TARGET's thrust, body rates
+WEIGHT_N = DEFAULT_MODEL.mass_kg * DEFAULT_MODEL.g
+
+
+def level_with_thrust(thrust_n: float, rates=None, t_on: float = 1.0):
+    """Hover at 5 m, then from t_on a level attitude (or body rates) with an open-loop thrust."""
+    def ref(t: float) -> Reference:
+        if t < t_on:
+            return Reference(ALT_NED)
+        return Reference(ALT_NED, attitude_rad=(0.0, 0.0, 0.0), thrust_n=thrust_n, rates_frd_rad_s=rates)
+    return ref
+
+
+def _plant():
+    return Plant("savs", sensor_noise=False, motor_lag=True, initial=InitialState(pos_ned_m=ALT_NED))
+
+
+@pytest.mark.parametrize("name", ["ismc", "pid", "lqi"])
+def test_a_thrust_above_the_weight_climbs_where_the_altitude_loop_would_hold(name):
+    tr = fly(MAKERS[name](), level_with_thrust(1.3 * WEIGHT_N), 3.0, plant=_plant())
+    end = tr.window(2.9)
+    # 0.3 g up for 2 s, less the drag and the motor lag: well above the 0.3 m the altitude loop holds
+    assert (ALT_NED[2] - tr.pos[end, 2]).min() > 2.0, name
+    assert tr.vel[end, 2].max() < -1.5, name
+    assert np.abs(tr.euler[tr.window(1.5), :2]).max() < 1.0 * DEG, name      # level still held
+
+
+@pytest.mark.parametrize("name", ["ismc", "pid", "lqi"])
+def test_a_thrust_below_the_weight_sinks(name):
+    tr = fly(MAKERS[name](), level_with_thrust(0.8 * WEIGHT_N), 2.5, plant=_plant())
+    assert tr.vel[tr.window(2.4), 2].min() > 1.0, name
+
+
+@pytest.mark.parametrize("name", ["ismc", "smc", "pid", "lqi"])
+def test_body_rates_with_the_hover_thrust_yaw_at_the_asked_rate_at_about_the_same_height(name):
+    rate = 30.0 * DEG
+    tr = fly(MAKERS[name](), level_with_thrust(WEIGHT_N, rates=(0.0, 0.0, rate)), 3.5, plant=_plant())
+    w = tr.window(2.0, 3.5)
+    assert np.abs(tr.rates[w, 2] - rate).max() < 3.0 * DEG, name
+    assert np.abs(tr.rates[w, :2]).max() < 2.0 * DEG, name
+    turned = np.unwrap(tr.euler[w, 2])
+    assert turned[-1] - turned[0] == pytest.approx(1.5 * rate, abs=3 * DEG), name
+    assert np.abs(tr.pos[tr.window(1.0), 2] - ALT_NED[2]).max() < 0.5, name
+
+
+@pytest.mark.parametrize("name", ["ismc", "lqi"])
+def test_a_roll_rate_rolls_the_vehicle_the_attitude_error_is_not_fought(name):
+    tr = fly(MAKERS[name](), level_with_thrust(WEIGHT_N, rates=(10.0 * DEG, 0.0, 0.0)), 2.0, plant=_plant())
+    # 1 s at 10 deg/s: about 10 deg of roll less the rate loop's rise, where an attitude loop
+    # would have held it level
+    assert tr.euler[tr.window(1.95), 0].min() > 5.0 * DEG, name
+
+
+@pytest.mark.parametrize("name", ["ismc", "lqi"])
+def test_without_thrust_or_rates_nothing_changes(name):
+    a, b = MAKERS[name](), MAKERS[name]()
+    a.armed = b.armed = True
+    for k in range(50):
+        e = est(pos=(0.3, -0.2, ALT_NED[2] + 0.1), time_us=2500 * k)
+        ra = a.update(e, Reference(ALT_NED, attitude_rad=(0.0, 0.05, 0.0)))
+        rb = b.update(e, Reference(ALT_NED, attitude_rad=(0.0, 0.05, 0.0), thrust_n=None, rates_frd_rad_s=None))
+    assert ra == rb
