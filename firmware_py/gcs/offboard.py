@@ -165,7 +165,7 @@ class OffboardInput:
         if thrust is not None and not 0.0 <= thrust <= 1.0:
             raise Refused(f"thrust {thrust:g} outside 0..1")
         if not self.commander.offboard.attitude_capable():
-            raise Refused("the controller cannot hold an attitude")
+            raise Refused("controller cannot hold attitude")
         if mask & ATT_IGNORE:
             if (mask & ATT_RATE_BITS) == ATT_RATE_BITS:
                 raise Refused("attitude and body rates ignored")
@@ -173,7 +173,7 @@ class OffboardInput:
                 (M.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE, M.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE,
                  M.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE), ("body_roll_rate", "body_pitch_rate", "body_yaw_rate")))
             if not all(math.isfinite(x) and abs(x) <= MAX_RATE_RAD_S for x in rates):
-                raise Refused(f"body rates {rates} not within {MAX_RATE_RAD_S:g} rad/s")
+                raise Refused(f"body rate beyond {MAX_RATE_RAD_S:.3g} rad/s")
             return Setpoint(now, type_mask=mask, frame=M.MAV_FRAME_BODY_FRD, attitude_rad=est.euler_rad,
                             thrust=thrust, rates_frd_rad_s=rates)
         q = tuple(msg.q)

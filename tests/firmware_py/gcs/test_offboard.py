@@ -124,21 +124,53 @@ def test_global_terrain_frame_and_partial_global_positions_are_refused():
     assert b.commander.offboard.last is None
 
 
-def test_an_attitude_quaternion_is_taken_and_body_rates_are_refused():
+def test_an_attitude_quaternion_is_taken_with_its_thrust_and_bad_ones_are_refused():
     b = bench()
     q = quat_from_euler(0.1, -0.05, 0.4)
     b.send(b.client.set_attitude_target_encode(0, 1, 1, 0b00000111, q, 0, 0, 0, 0.6))
     b.tick()
-    assert b.commander.offboard.last.attitude_rad == pytest.approx((0.1, -0.05, 0.4))
-    b2 = bench()
-    b2.send(b2.client.set_attitude_target_encode(0, 1, 1, 0b10000000, (1, 0, 0, 0), 0.1, 0, 0, 0.6))
-    assert "body rates unsupported" in texts(b2.tick())[0]
+    last = b.commander.offboard.last
+    assert last.attitude_rad == pytest.approx((0.1, -0.05, 0.4))
+    assert last.thrust == pytest.approx(0.6) and last.rates_frd_rad_s is None
     b3 = bench(capable=False)
     b3.send(b3.client.set_attitude_target_encode(0, 1, 1, 0b00000111, q, 0, 0, 0, 0.6))
-    assert "attitude6" in texts(b3.tick())[0] and b3.commander.offboard.last is None
+    assert "cannot hold attitude" in texts(b3.tick())[0] and b3.commander.offboard.last is None
     b4 = bench()
     b4.send(b4.client.set_attitude_target_encode(0, 1, 1, 7, quat_from_euler(0.8, 0, 0), 0, 0, 0, 0.6))
     assert "tilt" in texts(b4.tick())[0]
+
+
+@pytest.mark.parametrize("mask, thrust", [(0b01000111, 0.6), (0b00000111, math.nan)])
+def test_the_thrust_ignored_or_nan_holds_the_altitude(mask, thrust):
+    b = bench()
+    b.send(b.client.set_attitude_target_encode(0, 1, 1, mask, (1, 0, 0, 0), 0, 0, 0, thrust))
+    assert texts(b.tick()) == []
+    assert b.commander.offboard.last.thrust is None
+
+
+@pytest.mark.parametrize("thrust", [-0.1, 1.2])
+def test_a_thrust_outside_0_to_1_is_refused_with_the_reason(thrust):
+    b = bench()
+    b.send(b.client.set_attitude_target_encode(0, 1, 1, 0b00000111, (1, 0, 0, 0), 0, 0, 0, thrust))
+    assert "outside 0..1" in texts(b.tick())[0] and b.commander.offboard.last is None
+
+
+def test_body_rates_with_the_attitude_ignored_are_taken_as_px4_flies_them():
+    b = bench()
+    # MAVSDK set_attitude_rate: attitude ignored, rates in rad/s, thrust 0.5
+    b.send(b.client.set_attitude_target_encode(0, 1, 1, 0b10000000, (1, 0, 0, 0), 0.0, 0.1, 0.5, 0.5))
+    assert texts(b.tick()) == []
+    last = b.commander.offboard.last
+    assert last.rates_frd_rad_s == pytest.approx((0.0, 0.1, 0.5)) and last.thrust == pytest.approx(0.5)
+    b2 = bench()                       # an ignored rate axis is 0
+    b2.send(b2.client.set_attitude_target_encode(0, 1, 1, 0b10000011, (1, 0, 0, 0), 0.3, 0.2, 0.5, 0.5))
+    b2.tick()
+    assert b2.commander.offboard.last.rates_frd_rad_s == pytest.approx((0.0, 0.0, 0.5))
+    for mask, rates, why in [(0b10000111, (0, 0, 0), "ignored"), (0b10000000, (0, 0, 30.0), "rad/s"),
+                             (0b10000000, (math.nan, 0, 0), "rad/s")]:
+        b3 = bench()
+        b3.send(b3.client.set_attitude_target_encode(0, 1, 1, mask, (1, 0, 0, 0), *rates, 0.5))
+        assert why in texts(b3.tick())[0] and b3.commander.offboard.last is None
 
 
 def test_do_set_mode_offboard_goes_to_the_commander_and_the_echo_carries_the_mask():

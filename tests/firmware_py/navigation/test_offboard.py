@@ -107,8 +107,40 @@ def test_setpoints_stopping_for_com_of_loss_t_start_com_obl_rc_act(action, nav):
 def test_an_attitude_setpoint_is_held_where_the_law_can_and_denied_where_it_cannot():
     cmd, sim = airborne()
     stream(cmd, sim, 0.1, attitude_rad=(0.1, 0.0, 0.0))
-    assert cmd.set_mode(NavState.OFFBOARD).outcome is Outcome.DENIED    # make(): no attitude6 entries
+    assert cmd.set_mode(NavState.OFFBOARD).outcome is Outcome.DENIED    # make(): the law cannot hold one
     cmd.offboard.attitude_capable = lambda: True
     assert cmd.set_mode(NavState.OFFBOARD).outcome is Outcome.ACCEPTED
     stream(cmd, sim, 1, attitude_rad=(0.1, 0.0, 0.0))
     assert sim.refs[-1][1].attitude_rad == (0.1, 0.0, 0.0)
+
+
+def test_an_attitude_thrust_is_the_collective_scaled_by_mpc_thr_hover():
+    cmd, sim = airborne()
+    cmd.offboard.attitude_capable = lambda: True
+    stream(cmd, sim, 0.1, attitude_rad=(0.0, 0.0, 0.0), thrust=0.6)
+    assert cmd.set_mode(NavState.OFFBOARD).outcome is Outcome.ACCEPTED
+    stream(cmd, sim, 0.5, attitude_rad=(0.0, 0.0, 0.0), thrust=0.6)
+    weight = cmd.params.get("VEH_MASS") * 9.80665
+    ref = sim.refs[-1][1]
+    assert ref.thrust_n == pytest.approx(0.6 / 0.5 * weight) and ref.rates_frd_rad_s is None
+    cmd.params.values["MPC_THR_HOVER"] = 0.6
+    stream(cmd, sim, 0.5, attitude_rad=(0.0, 0.0, 0.0), thrust=0.6)
+    assert sim.refs[-1][1].thrust_n == pytest.approx(weight)
+    stream(cmd, sim, 0.5, attitude_rad=(0.0, 0.0, 0.0))            # thrust ignored: altitude held
+    assert sim.refs[-1][1].thrust_n is None
+
+
+def test_body_rates_are_carried_and_the_held_attitude_follows_the_vehicle():
+    cmd, sim = airborne()
+    cmd.offboard.attitude_capable = lambda: True
+    fields = dict(attitude_rad=(0.0, 0.0, 0.0), thrust=0.5, rates_frd_rad_s=(0.0, 0.0, 0.5))
+    stream(cmd, sim, 0.1, **fields)
+    assert cmd.set_mode(NavState.OFFBOARD).outcome is Outcome.ACCEPTED
+    sim.yaw = 0.3                      # the vehicle turned: the attitude asked is the vehicle's
+    stream(cmd, sim, 0.5, **fields)
+    ref = sim.refs[-1][1]
+    assert ref.rates_frd_rad_s == (0.0, 0.0, 0.5)
+    assert ref.attitude_rad == (0.0, 0.0, 0.3)
+    sim.pos[2] = -7.0                  # open-loop thrust: the vertical reference follows the vehicle
+    stream(cmd, sim, 0.1, **fields)
+    assert sim.refs[-1][1].pos_ned_m[2] == pytest.approx(-7.0, abs=1e-9)
