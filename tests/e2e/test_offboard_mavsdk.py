@@ -3,8 +3,10 @@ examples: arm, an initial setpoint, offboard.start() from the ground; position N
 5 m), velocity NED (a leg north, then east), velocity body (forward, then a yaw); offboard.stop();
 land. The track is checked against LOCAL_POSITION_NED (MAVSDK's position_velocity_ned). And the
 attitude form (SET_ATTITUDE_TARGET), flown by the default table's state feedback (one full12i
-entry, no attitude6), the ISMC and the PID: -5 deg pitch for 2 s moves it north at the held
-altitude, then level, stop, land."""
+entry, no attitude6), the ISMC and the PID: -5 deg pitch for 2 s with thrust 0.5 (MPC_THR_HOVER:
+the hover, flown open loop as PX4 flies it) moves it north at about the same altitude, then level,
+stop, land. And the rates form (set_attitude_rate: body rates + thrust): 30 deg/s of yaw at 0.5
+turns it ~90 deg in 3 s at about the same height."""
 import asyncio
 import math
 
@@ -18,8 +20,8 @@ from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import OffboardAsync  # noqa: E402
 from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
-from mavsdk.plugins.offboard import (Attitude, PositionNedYaw, VelocityBodyYawspeed,  # noqa: E402
-                                     VelocityNedYaw)
+from mavsdk.plugins.offboard import (Attitude, AttitudeRate, PositionNedYaw,  # noqa: E402
+                                     VelocityBodyYawspeed, VelocityNedYaw)
 
 pytestmark = [pytest.mark.e2e]
 
@@ -151,7 +153,7 @@ async def fly_attitude(api_port, log, ctrl_type):
         await off.start()
         await track.until_settled((0.0, 0.0, -5.0), 0.2, 1.0 / SPEED, 60)
         start = track.pos
-        # MAVSDK's attitude form (SET_ATTITUDE_TARGET): the thrust is not flown, the altitude is held
+        # MAVSDK's attitude form (SET_ATTITUDE_TARGET): thrust 0.5 = MPC_THR_HOVER, open loop
         await off.set_attitude(Attitude(0.0, -5.0, 0.0, 0.5))
         pitches = []
         for _ in range(20):                                # 2 s, pitch sampled every 0.1 s
@@ -185,7 +187,49 @@ def test_mavsdk_offboard_attitude_pitch_moves_north_then_level_stop_land(tmp_pat
     assert held[0] - start[0] > 0.3
     assert level[0] - held[0] > 0.3
     assert abs(level[1] - start[1]) < 0.5
-    assert abs(held[2] + 5.0) < 0.4 and abs(level[2] + 5.0) < 0.4    # the altitude held
+    assert abs(held[2] + 5.0) < 0.6 and abs(level[2] + 5.0) < 0.6    # the hover thrust: about the height
     assert max(abs(p + 5.0) for p in pitches[10:]) < 1.5     # the second second at -5 deg
     assert abs(pitch_level) < 1.5                    # then level
+    assert next(e for e in log if e[0] == "after stop")[1] == "HOLD"
+
+
+async def fly_rates(api_port, log):
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as m:
+        await m.add_any_connection(f"udpin://0.0.0.0:{api_port}")
+        system = await m.first_autopilot(timeout_s=30.0)
+        tel, act, off = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
+        await first(tel.subscribe_health_all_ok(), bool, 60)
+        track = Track(tel)
+        await act.arm()
+        await off.set_position_ned(PositionNedYaw(0.0, 0.0, -5.0, 0.0))
+        await off.start()
+        await track.until_settled((0.0, 0.0, -5.0), 0.2, 1.0 / SPEED, 60)
+        start, yaw0 = track.pos, track.yaw_deg
+        # body rates + thrust (attitude ignored): yaw at 30 deg/s with the hover thrust
+        await off.set_attitude_rate(AttitudeRate(0.0, 0.0, 30.0, 0.5))
+        await asyncio.sleep(3.0 / SPEED)
+        log.append(("rates", start, track.pos, yaw0, track.yaw_deg, track.pitch_deg))
+        await off.stop()
+        mode = await first(tel.subscribe_flight_mode(), lambda fm: fm.name != "OFFBOARD", 10)
+        log.append(("after stop", mode.name))
+        await act.land()
+        await first(tel.subscribe_armed(), lambda armed: not armed, 120)
+        for t in track.tasks:
+            t.cancel()
+    return log
+
+
+def test_mavsdk_offboard_attitude_rate_yaws_at_30_deg_s_at_about_the_same_height(tmp_path):
+    run = Sitl(tmp_path, firmware_args=["--wipe"], speed=str(SPEED))
+    log = []
+    try:
+        asyncio.run(asyncio.wait_for(fly_rates(run.api_port, log), 120))
+    finally:
+        run.stop()
+    _, start, end, yaw0, yaw1, pitch = next(e for e in log if e[0] == "rates")
+    turned = (yaw1 - yaw0 + 540.0) % 360.0 - 180.0
+    assert turned == pytest.approx(90.0, abs=25.0)              # 3 s at 30 deg/s (less the rise)
+    assert abs(end[2] - start[2]) < 0.6                         # the hover thrust: about the height
+    assert abs(pitch) < 3.0                                     # roll and pitch rates 0: still level
     assert next(e for e in log if e[0] == "after stop")[1] == "HOLD"
