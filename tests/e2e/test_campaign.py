@@ -56,9 +56,16 @@ def quadsitl(*args, **kw) -> subprocess.CompletedProcess:
                           env=ENV, timeout=900, **kw)
 
 
+def _as_from_a_terminal() -> None:
+    # a command started in the background of a non-interactive shell (a CI script, `cmd &`) inherits
+    # SIGINT ignored, and Python keeps it ignored: Ctrl-C is what these tests send, so restore it
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(*args, **kw) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "gcs_tools", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, env=ENV, start_new_session=True, **kw)
+                            stderr=subprocess.STDOUT, text=True, env=ENV, start_new_session=True,
+                            preexec_fn=_as_from_a_terminal, **kw)
 
 
 def wait_rows(results: Path, at_least: int, proc: subprocess.Popen, timeout_s: float = 300) -> int:

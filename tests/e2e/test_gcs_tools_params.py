@@ -49,7 +49,8 @@ def test_list_gets_every_parameter_of_the_firmware(quadsitl):
 def test_list_pattern_shows_only_matching_names(quadsitl):
     code, out, _ = quadsitl("list", "MPC_Z*")
     assert code == 0
-    assert set(table(out)) == {"MPC_Z_VEL_MAX_UP", "MPC_Z_VEL_MAX_DN"}
+    assert set(table(out)) == {"MPC_Z_VEL_MAX_UP", "MPC_Z_VEL_MAX_DN", "MPC_Z_MAN_EXPO"}
+    assert set(table(out)) == {p.name for p in TABLE if p.name.startswith("MPC_Z")}
 
 
 def test_set_in_range_takes_and_get_reads_it_back(quadsitl):
