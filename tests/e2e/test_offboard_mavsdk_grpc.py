@@ -1,7 +1,8 @@
 """The offboard flight of test_offboard_mavsdk.py, driven by the classic gRPC MAVSDK-Python (PyPI
 `mavsdk-grpc`, which spawns its bundled mavsdk_server): arm, an initial setpoint, offboard.start();
 position NED (a 5 m square at 5 m), velocity NED (a leg north, then east), velocity body (forward,
-then a yaw); offboard.stop(); land; disarmed. The track is checked against LOCAL_POSITION_NED
+then a yaw), attitude (5 deg nose down for 2 s at the hover thrust, then level); offboard.stop();
+land; disarmed. The track is checked against LOCAL_POSITION_NED
 (telemetry position_velocity_ned). Skipped when mavsdk_grpc or its server binary is missing."""
 import asyncio
 import math
@@ -92,7 +93,7 @@ async def connect(drone, api_port):
 
 async def fly(api_port, log):
     from mavsdk_grpc import System
-    from mavsdk_grpc.offboard import PositionNedYaw, VelocityBodyYawspeed, VelocityNedYaw
+    from mavsdk_grpc.offboard import Attitude, PositionNedYaw, VelocityBodyYawspeed, VelocityNedYaw
 
     drone = System(port=free_tcp_port())
     track = None
@@ -131,6 +132,16 @@ async def fly(api_port, log):
         await off.set_velocity_body(VelocityBodyYawspeed(0.0, 0.0, 0.0, 0.0))
         await asyncio.sleep(1.0 / SPEED)
         log.append(("velocity body", body0, track.pos, yaw0, track.yaw_deg))
+        # attitude (SET_ATTITUDE_TARGET): back to heading 0 and 5 m, then 5 deg nose down for 2 s at
+        # the hover thrust (0.5 = MPC_THR_HOVER): it goes north; then level
+        await off.set_position_ned(PositionNedYaw(*track.pos[:2], -5.0, 0.0))
+        await asyncio.sleep(3.0 / SPEED)
+        att0 = track.pos
+        await off.set_attitude(Attitude(0.0, -5.0, 0.0, 0.5))
+        await asyncio.sleep(2.0 / SPEED)
+        await off.set_attitude(Attitude(0.0, 0.0, 0.0, 0.5))
+        await asyncio.sleep(1.0 / SPEED)
+        log.append(("attitude", att0, track.pos))
         await off.stop()
         log.append(("active after stop", await off.is_active()))
         await act.land()
@@ -160,13 +171,19 @@ def test_mavsdk_grpc_offboard_position_square_velocity_ned_velocity_body_then_la
     for _, target, pos in corners:
         assert math.dist(target, pos) < 0.5
     _, start, mid, end = entries["velocity ned"]
-    assert mid[0] - start[0] == pytest.approx(4.0, abs=1.5)     # 4 s at 1 m/s north (less the start)
-    assert end[1] - mid[1] == pytest.approx(4.0, abs=1.5)       # then east
+    # the legs last a wall-clock time (asyncio.sleep) at --speed 4: under load the lockstep runs
+    # slower than 4x and a leg is shorter (2.3 m measured instead of 3.2-3.9 m), so the bounds are
+    # on direction and order of magnitude
+    assert 1.0 < mid[0] - start[0] < 5.5 and abs(mid[1] - start[1]) < 0.6     # 1 m/s north
+    assert 1.0 < end[1] - mid[1] < 5.5 and abs(end[0] - mid[0]) < 1.5         # then east
     assert abs(end[2] - start[2]) < 0.5                         # at the same altitude
     _, b0, b1, yaw0, yaw1 = entries["velocity body"]
-    assert b1[0] - b0[0] > 1.5 and abs(b1[1] - b0[1]) < 1.0     # forward was north
+    assert b1[0] - b0[0] > 1.0 and abs(b1[1] - b0[1]) < 1.0     # forward was north
     turned = (yaw1 - yaw0 + 540.0) % 360.0 - 180.0
-    assert turned == pytest.approx(90.0, abs=35.0)              # 3 s at 30 deg/s
+    assert 30.0 < turned < 130.0                                # 3 s (wall / 4) at 30 deg/s, to the right
+    _, a0, a1 = entries["attitude"]
+    assert a1[0] - a0[0] > 0.5 and abs(a1[1] - a0[1]) < 0.6     # nose down at heading 0: north
+    assert abs(a1[2] - a0[2]) < 0.7                             # the hover thrust: about the height
     _, landed, modes = entries["landed"]
     assert landed[2] > -0.5                                     # on the ground where it stopped
     assert "OFFBOARD" in modes and modes[-1] != "OFFBOARD", modes
