@@ -56,6 +56,8 @@ from .texts import fitted
 MAX_WRITE_BYTES = 64 * 1024             # a write buffer grows no further
 BURST_CHUNKS = 16                       # replies per BurstReadFile request
 SESSION_IDLE_US = 10_000_000            # PX4 closes a session idle this long
+READ_IDLE_US = 1_000_000                # an idle read-only session yields to a new open after this
+OPENS = frozenset((Op.OPEN_FILE_RO, Op.OPEN_FILE_WO, Op.CREATE_FILE))
 SEVERITY_WARNING = 4                    # MAV_SEVERITY_WARNING
 SEVERITY_INFO = 6                       # MAV_SEVERITY_INFO
 
@@ -157,8 +159,7 @@ class FtpServer:
         req = _Request(seq, session, opcode, size, offset, payload[HEADER.size:HEADER.size + size])
         key = (tuple(client), payload[:HEADER.size + min(size, MAX_DATA)])
         if self._last is not None and self._last[0] == key:
-            if self.session is not None and now_us is not None:
-                self.session.last_us = now_us
+            self._touch(req, now_us)
             return self._last[1]            # a retransmission: the same answer, nothing done again
         self._notices = []
         try:
@@ -174,8 +175,7 @@ class FtpServer:
             self._notices.append(Notice(SEVERITY_WARNING, fitted(f"FTP: {OP_NAMES.get(opcode, opcode)} failed: ",
                                                                  f"{type(exc).__name__}: {exc}")))
             replies = [_pack(req, Op.NAK, bytes([Err.FAIL]))]
-        if self.session is not None and now_us is not None:
-            self.session.last_us = now_us
+        self._touch(req, now_us)
         result = FtpResult(tuple(replies), tuple(self._notices))
         self._last = (key, result)
         return result
@@ -202,14 +202,23 @@ class FtpServer:
         return []
 
     # ------------------------------------------------------------------ sessions
+    def _touch(self, req: _Request, now_us: int | None) -> None:
+        """A request for the open session keeps it alive; a refused open for another does not (a
+        client retrying its open every second kept a session it had abandoned alive for ever)."""
+        s = self.session
+        if s is not None and now_us is not None and req.session == s.id and req.opcode not in OPENS:
+            s.last_us = now_us
+
     def _open(self, req: _Request, now_us: int | None) -> list[bytes]:
         s = self.session
         if s is not None:
-            idle = (now_us is not None and s.last_us is not None and
-                    now_us - s.last_us > self.session_idle_us)
+            # a read gives way sooner (nothing is lost by closing it): MAVProxy starts its
+            # parameter download for the vehicle while the one for target 0 still holds the slot
+            limit = self.session_idle_us if s.writing else min(self.session_idle_us, READ_IDLE_US)
+            idle = now_us is not None and s.last_us is not None and now_us - s.last_us > limit
             if not idle:
                 raise _Nak(Err.NO_SESSIONS_AVAILABLE)
-            self._drop_session(f"no request for {self.session_idle_us / 1e6:g} s")
+            self._drop_session(f"no request for {limit / 1e6:g} s")
         name = _c_string(req.data)
         path = canonical_path(name)
         data: bytes | bytearray

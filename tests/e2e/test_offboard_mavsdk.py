@@ -23,7 +23,7 @@ from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 from mavsdk.plugins.offboard import (Attitude, AttitudeRate, PositionNedYaw,  # noqa: E402
                                      VelocityBodyYawspeed, VelocityNedYaw)
 
-pytestmark = [pytest.mark.e2e]
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # paced to the wall clock: see SPEED
 
 
 async def first(stream, predicate, timeout_s):
@@ -116,7 +116,8 @@ async def fly(api_port, log):
     return log
 
 
-SPEED = 4
+SPEED = 1        # the waits are wall-clock sleeps: at --speed 4 a loaded machine ran the lockstep
+                 # slower than 4x and the legs came out short (CI flakes); 1x keeps sim time = wall time
 
 
 @pytest.mark.slow

@@ -11,10 +11,11 @@ import pytest
 
 from tests.e2e.sitl_run import Sitl
 
-pytestmark = [pytest.mark.e2e,                      # ~17 s at --speed 4: not marked slow
+pytestmark = [pytest.mark.e2e, pytest.mark.slow,    # ~70 s: paced to the wall clock (SPEED)
               pytest.mark.filterwarnings("ignore::DeprecationWarning")]    # mavsdk_grpc's importlib.resources
 
-SPEED = 4
+SPEED = 1        # the waits are wall-clock sleeps: at --speed 4 a loaded machine ran the lockstep
+                 # slower than 4x and the legs came out short; 1x keeps sim time = wall time
 
 
 def free_tcp_port():

@@ -302,6 +302,19 @@ def test_an_idle_session_gives_way_to_a_new_open_only():
     assert nak(f.one(Op.TERMINATE_SESSION, session=1)) == (Err.INVALID_SESSION,)
 
 
+def test_an_abandoned_read_gives_way_after_1_s_though_the_other_open_is_retried_meanwhile():
+    # MAVProxy starts its parameter download for the vehicle while the one for target 0 still holds
+    # the slot, and retries its open: the retries must not keep the abandoned read alive
+    f = Ftp(session_idle_us=10_000_000)
+    f.now_us = 1_000_000
+    acked(f.one(Op.OPEN_FILE_RO, b"/gains.bin", session=1), Op.OPEN_FILE_RO)
+    for k in range(1, 4):
+        f.now_us = 1_000_000 + k * 300_000                      # a retry every 0.3 s
+        assert nak(f.one(Op.OPEN_FILE_RO, b"/gains.bin", session=2, seq=k)) == (Err.NO_SESSIONS_AVAILABLE,)
+    f.now_us = 2_200_000                                        # 1.2 s after the read's last request
+    acked(f.one(Op.OPEN_FILE_RO, b"/gains.bin", session=2, seq=9), Op.OPEN_FILE_RO)
+
+
 # ---------------------------------------------------------------------------------------- writing
 def test_create_write_terminate_commits_once_the_whole_file():
     f = Ftp(refuse=refuse_garbage)
