@@ -89,6 +89,18 @@ class CascadeLaw:
         """Per-pack voltages (10 Hz); these laws do not weight motors by their packs."""
 
 
+def inputs_finite(est, ref) -> bool:
+    """Whether a cascade law can act on this estimate and reference: every field it reads finite
+    (the optional attitude, thrust and rates only when given)."""
+    return (all_finite(est.pos_ned_m) and all_finite(est.vel_ned_m_s) and all_finite(est.euler_rad)
+            and all_finite(est.rates_frd_rad_s) and all_finite(ref.pos_ned_m)
+            and all_finite(ref.vel_ned_m_s) and all_finite(ref.accel_ned_m_s2)
+            and math.isfinite(ref.yaw_rad) and math.isfinite(ref.yaw_rate_rad_s)
+            and (ref.attitude_rad is None or all_finite(ref.attitude_rad))
+            and (ref.thrust_n is None or math.isfinite(ref.thrust_n))
+            and (ref.rates_frd_rad_s is None or all_finite(ref.rates_frd_rad_s)))
+
+
 def all_finite(values) -> bool:
     isfinite = math.isfinite
     for v in values:

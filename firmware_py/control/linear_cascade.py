@@ -50,7 +50,8 @@ from quadsitl_common.rotations import wrap_pi
 from ..messages import Reference, StateEstimate
 from ..model import VehicleModel
 from .allocation import PlusAllocator
-from .common import CascadeLaw, ControlOutput, ErrorLimits, all_finite, check_cascade_args
+from .common import (CascadeLaw, ControlOutput, ErrorLimits, all_finite, check_cascade_args,
+                     inputs_finite)
 from .design.seed000 import CascadeDesign
 from .disturbance_observer import DisturbanceObserver
 from .siso import SampleClock, SisoSection
@@ -161,13 +162,7 @@ class LinearCascade(CascadeLaw):
         pos, vel = est.pos_ned_m, est.vel_ned_m_s
         phi, theta, psi = est.euler_rad
         p, q, r = est.rates_frd_rad_s
-        if not (all_finite(pos) and all_finite(vel) and all_finite(est.euler_rad)
-                and all_finite(est.rates_frd_rad_s) and all_finite(ref.pos_ned_m)
-                and all_finite(ref.vel_ned_m_s) and all_finite(ref.accel_ned_m_s2)
-                and math.isfinite(ref.yaw_rad) and math.isfinite(ref.yaw_rate_rad_s)
-                and (ref.attitude_rad is None or all_finite(ref.attitude_rad))
-                and (ref.thrust_n is None or math.isfinite(ref.thrust_n))
-                and (ref.rates_frd_rad_s is None or all_finite(ref.rates_frd_rad_s))):
+        if not inputs_finite(est, ref):
             self.fault_count += 1
             return ControlOutput(self.alloc.hover_volts, False, True)
 
