@@ -33,9 +33,7 @@ MARKER_V1, MARKER_V2 = 0xFE, 0xFD
 # time_usec fields are either since boot or since the UNIX epoch (GPS_RAW_INT may be either);
 # 1e12 us is 11.6 days since boot, far below any epoch time (1.7e15 us in 2023)
 BOOT_TIME_LIMIT_US = 1e12
-# a resynchronised record must carry a stamp this close to the last good one (pymavlink's
-# mavlogfile uses the same 3-day window)
-RESYNC_WINDOW_S = 3 * 24 * 3600.0
+RESYNC_WINDOW_S = 3 * 24 * 3600.0   # a resynchronised record's stamp is this close to the last (as pymavlink)
 
 
 # -- names ---------------------------------------------------------------------------------
@@ -59,10 +57,9 @@ PX4_SUB_MODE_NAMES = {(3, 1): "ORBIT"}      # POSCTL.ORBIT (px4_custom_mode.h): 
 
 def mode_name(heartbeat) -> str:
     """Flight mode of a HEARTBEAT: PX4 custom_mode main/sub decoded by pymavlink (``LOITER``, ``MISSION``)."""
-    if heartbeat.autopilot == M.MAV_AUTOPILOT_PX4:
-        sub = PX4_SUB_MODE_NAMES.get(((heartbeat.custom_mode >> 16) & 0xFF, (heartbeat.custom_mode >> 24) & 0xFF))
-        if sub is not None:
-            return sub
+    main_sub = ((heartbeat.custom_mode >> 16) & 0xFF, (heartbeat.custom_mode >> 24) & 0xFF)
+    if heartbeat.autopilot == M.MAV_AUTOPILOT_PX4 and main_sub in PX4_SUB_MODE_NAMES:
+        return PX4_SUB_MODE_NAMES[main_sub]
     return mavutil.mode_string_v10(heartbeat)
 
 
